@@ -40,10 +40,16 @@ _HANDLES: dict = {}
 def _openblas_handles():
     """ctypes handles of the OpenBLAS libraries loaded in this process (numpy's, scipy's), with
     their get/set-num-threads functions; empty where none is found (non-Linux, other BLAS).
-    Cached per set of loaded library paths (a library loaded later is picked up)."""
+    Cached per set of loaded library paths (a library loaded later is picked up). The OpenBLAS
+    libraries come with numpy and scipy.linalg, so /proc/self/maps (~3 ms to read with OpenSim's
+    libraries mapped) is read again only when one of those was imported since the last look."""
     import ctypes
     import re
+    import sys
 
+    loaded = tuple(name in sys.modules for name in ("numpy", "scipy.linalg"))
+    if ("loaded", loaded) in _HANDLES:
+        return _HANDLES[("loaded", loaded)]
     try:
         with open("/proc/self/maps") as fh:
             paths = sorted(set(re.findall(r"(/\S*openblas\S*\.so\S*)", fh.read())))
@@ -51,6 +57,7 @@ def _openblas_handles():
         return []
     key = tuple(paths)
     if key in _HANDLES:
+        _HANDLES[("loaded", loaded)] = _HANDLES[key]
         return _HANDLES[key]
     out = []
     for path in paths:
@@ -66,6 +73,7 @@ def _openblas_handles():
                 out.append((getattr(lib, get), getattr(lib, set_)))
                 break
     _HANDLES[key] = out
+    _HANDLES[("loaded", loaded)] = out
     return out
 
 
@@ -205,21 +213,27 @@ def solve_separable_batch(A, b, w, lo, hi, p=2.0, *, tol=1e-8, max_iter=100, lam
         step = np.linalg.solve(H, r[ia][..., None])[..., 0]
         theta0 = _dual_value(x[ia], z[ia], w[ia], p, lam[ia], b[ia])
         slope = np.sum(r[ia] * step, axis=1)
-        t = np.ones(ia.size)
         accepted = np.zeros(ia.size, dtype=bool)
-        lam_new = lam[ia].copy()
+        lam_a = lam[ia]
+        lam_new = lam_a.copy()
+        wa, loa, hia, ba = w[ia], lo[ia], hi[ia], b[ia]
+        # backtracking on the frames not accepted yet only (one slow frame must not make every
+        # other frame re-evaluate its dual up to 30 times)
+        pend = np.arange(ia.size)
+        t = 1.0
         for _ in range(30):
-            trial = lam[ia] + t[:, None] * step
-            zt = (trial[:, None, :] @ Aa)[:, 0, :]
-            xt, _ = _phi(zt, w[ia], p)
-            xt = np.clip(xt, lo[ia], hi[ia])
-            th = _dual_value(xt, zt, w[ia], p, trial, b[ia])
-            ok = (~accepted) & (th >= theta0 + 1e-4 * t * slope - 1e-12 * np.abs(theta0))
-            lam_new[ok] = trial[ok]
-            accepted |= ok
-            if accepted.all():
+            trial = lam_a[pend] + t * step[pend]
+            zt = (trial[:, None, :] @ Aa[pend])[:, 0, :]
+            xt, _ = _phi(zt, wa[pend], p)
+            xt = np.clip(xt, loa[pend], hia[pend])
+            th = _dual_value(xt, zt, wa[pend], p, trial, ba[pend])
+            ok = th >= theta0[pend] + 1e-4 * t * slope[pend] - 1e-12 * np.abs(theta0[pend])
+            lam_new[pend[ok]] = trial[ok]
+            accepted[pend[ok]] = True
+            pend = pend[~ok]
+            if pend.size == 0:
                 break
-            t = np.where(accepted, t, 0.5 * t)
+            t *= 0.5
         # a frame whose line search fails gets a stronger regularization; one that stays stuck
         # with a dominant regularization is given up (dual unbounded: infeasible frame)
         stuck = ~accepted
