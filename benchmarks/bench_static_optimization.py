@@ -152,13 +152,16 @@ def main(argv=None) -> int:
     from myoforce.io.sto import read_sto
     from myoforce.model.geometry import clear_geometry_cache
 
-    ours = []
-    for _ in range(args.runs):
+    def ours_once():
         clear_geometry_cache()
         t0 = time.perf_counter()
-        sol, timing = solve_files(MODEL, IK, ID, "so-opensim", exponent=2.0, actuators=ACT, lowpass=6.0,
-                                  progress=False)
-        ours.append(time.perf_counter() - t0)
+        out = solve_files(MODEL, IK, ID, "so-opensim", exponent=2.0, actuators=ACT, lowpass=6.0, progress=False)
+        return time.perf_counter() - t0, out
+
+    ours = []
+    for _ in range(args.runs):
+        dt, (sol, timing) = ours_once()
+        ours.append(dt)
     ref = read_sto(REF, rotational=())
     muscles = list(sol.muscles)
     d = sol.activations.values - ref.select(muscles).values
@@ -184,13 +187,23 @@ def main(argv=None) -> int:
               f"MT parameters: {s.options.get('mt_parameters', 'model')})")
 
     if not args.skip_opensim:
-        runs = []
+        # paired: each OpenSim run is bracketed by myoforce runs (median of args.runs before and
+        # after it), so a change of machine load during the benchmark moves both sides of a ratio
+        runs, pairs = [], []
         for _ in range(args.opensim_runs):
+            before = [ours_once()[0] for _ in range(args.runs)]
             with tempfile.TemporaryDirectory() as tmp:
-                runs.append(run_opensim(Path(tmp)))
+                o = run_opensim(Path(tmp))
+            after = [ours_once()[0] for _ in range(args.runs)]
+            m = statistics.median(before + after)
+            runs.append(o)
+            pairs.append(o / m)
+            print(f"  pair {len(pairs)}: OpenSim {o:.3f} s, myoforce {m:.3f} s (median of {2 * args.runs} around it)"
+                  f" -> {o / m:.1f}x")
         o = statistics.median(runs)
         print(f"OpenSim 4.6 AnalyzeTool+StaticOptimization: median {o:.3f} s of {len(runs)}")
-        print(f"speed ratio OpenSim / myoforce (end to end): {o / statistics.median(ours):.1f}x")
+        print(f"speed ratio OpenSim / myoforce (end to end): median of the paired ratios "
+              f"{statistics.median(pairs):.1f}x (min {min(pairs):.1f}x, max {max(pairs):.1f}x)")
     return 0
 
 
