@@ -46,13 +46,9 @@ def add_parser(subparsers) -> None:
 
 def _floating_base(osim_model) -> tuple[str, ...]:
     """Coordinates of the joints whose parent is ground."""
-    out = []
-    js = osim_model.getJointSet()
-    for i in range(js.getSize()):
-        j = js.get(i)
-        if j.getParentFrame().findBaseFrame().getName() == "ground":
-            out.extend(j.get_coordinates(k).getName() for k in range(j.numCoordinates()))
-    return tuple(out)
+    from ..model.osim import ground_joint_coordinates
+
+    return ground_joint_coordinates(osim_model)
 
 
 def opensim_tool_kinematics(osim_model, path, times, *, lowpass=None, engine="numpy"):

@@ -98,14 +98,9 @@ def read_kinematics(path, model: OsimModel, *, lowpass: float | None = None,
 
 def floating_base_coordinates(model: OsimModel) -> tuple[str, ...]:
     """Coordinates of the joint(s) between ground and a body that have 6 degrees of freedom."""
-    om = model.opensim_model
-    js = om.getJointSet()
-    out = []
-    for i in range(js.getSize()):
-        j = js.get(i)
-        if j.getParentFrame().findBaseFrame().getName() == "ground" and j.numCoordinates() == 6:
-            out += [j.get_coordinates(k).getName() for k in range(6)]
-    return tuple(out)
+    from .osim import ground_joint_coordinates
+
+    return ground_joint_coordinates(model.opensim_model, six_dof_only=True)
 
 
 def _with_defaults(q: TimeSeries, model: OsimModel, where: str) -> TimeSeries:

@@ -26,6 +26,7 @@ from ..data.timeseries import TimeSeries
 from ..errors import DataQualityWarning, InputFileError, ModelError
 
 __all__ = [
+    "ground_joint_coordinates",
     "CoordinateInfo",
     "BodyInfo",
     "MarkerInfo",
@@ -346,6 +347,29 @@ def as_model(model) -> OsimModel:
     if isinstance(model, (str, os.PathLike)):
         return load_model(model)
     raise TypeError(f"model must be an OsimModel or a path to an .osim file, got {type(model).__name__}")
+
+
+def ground_joint_coordinates(osim_model, *, six_dof_only: bool = False) -> tuple[str, ...]:
+    """Coordinates of the joints whose parent is ground: the floating base, which muscles cannot
+    balance (residual actuators or ID residuals carry it).
+
+    Parameters
+    ----------
+    osim_model : opensim.Model
+    six_dof_only : bool, default False
+        Only joints with 6 coordinates (a free joint); a planar model's 3-DOF ground joint is then
+        left out.
+    """
+    out: list[str] = []
+    js = osim_model.getJointSet()
+    for i in range(js.getSize()):
+        j = js.get(i)
+        if j.getParentFrame().findBaseFrame().getName() != "ground":
+            continue
+        if six_dof_only and j.numCoordinates() != 6:
+            continue
+        out.extend(j.get_coordinates(k).getName() for k in range(j.numCoordinates()))
+    return tuple(out)
 
 
 # ---------------------------------------------------------------------- lab frame -> OpenSim frame

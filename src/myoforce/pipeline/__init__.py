@@ -289,13 +289,9 @@ def geometry_stage(model, kinematics: Kinematics) -> MusculotendonGeometry:
 
 def floating_base(model) -> tuple[str, ...]:
     """Coordinates of the joints whose parent is ground (muscles cannot balance them)."""
-    js = model.opensim_model.getJointSet()
-    out = []
-    for i in range(js.getSize()):
-        j = js.get(i)
-        if j.getParentFrame().findBaseFrame().getName() == "ground":
-            out.extend(j.get_coordinates(k).getName() for k in range(j.numCoordinates()))
-    return tuple(out)
+    from ..model.osim import ground_joint_coordinates
+
+    return ground_joint_coordinates(model.opensim_model)
 
 
 def build_problem(model, kinematics, moments, geometry, emg, config: RunConfig):
