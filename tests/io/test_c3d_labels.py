@@ -7,7 +7,7 @@ import math
 import pytest
 
 from myoforce.io._c3d_emg import looks_like_emg
-from myoforce.io._c3d_units import si_factor
+from myoforce.io._units import si_factor
 
 
 @pytest.mark.parametrize(

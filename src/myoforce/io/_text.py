@@ -3,42 +3,15 @@ numbers with a precise error location, unit conversion to SI and float formattin
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputFileError
+from ._units import si_scale
 
 __all__ = ["read_text_lines", "to_float", "si_scale", "format_float", "check_label", "check_time",
            "flatten_columns"]
-
-# unit as written in a file -> (SI unit, factor that multiplies the file value)
-_UNIT_TO_SI: dict[str, tuple[str, float]] = {
-    # SI already
-    "s": ("s", 1.0), "m": ("m", 1.0), "n": ("N", 1.0), "n*m": ("N*m", 1.0), "nm": ("N*m", 1.0),
-    "n.m": ("N*m", 1.0), "n m": ("N*m", 1.0), "v": ("V", 1.0), "rad": ("rad", 1.0),
-    "rad/s": ("rad/s", 1.0), "rad/s^2": ("rad/s^2", 1.0), "m/s": ("m/s", 1.0),
-    "m/s^2": ("m/s^2", 1.0), "1": ("1", 1.0), "kg": ("kg", 1.0), "w": ("W", 1.0),
-    "hz": ("Hz", 1.0), "pa": ("Pa", 1.0),
-    # scaled
-    "ms": ("s", 1e-3), "mm": ("m", 1e-3), "cm": ("m", 1e-2), "mv": ("V", 1e-3),
-    "uv": ("V", 1e-6), "\u00b5v": ("V", 1e-6), "\u03bcv": ("V", 1e-6),
-    "n*mm": ("N*m", 1e-3), "nmm": ("N*m", 1e-3), "n.mm": ("N*m", 1e-3),
-    "deg": ("rad", math.pi / 180.0), "degrees": ("rad", math.pi / 180.0),
-    "deg/s": ("rad/s", math.pi / 180.0), "deg/s^2": ("rad/s^2", math.pi / 180.0),
-    "mm/s": ("m/s", 1e-3), "mm/s^2": ("m/s^2", 1e-3),
-}
-
-
-def si_scale(unit: str) -> tuple[str, float] | None:
-    """``(si_unit, factor)`` for a unit string as found in a file, or None when it is unknown.
-
-    The file value times ``factor`` is the value in ``si_unit`` (``"mm" -> ("m", 1e-3)``,
-    ``"deg" -> ("rad", pi/180)``). Matching ignores case and surrounding blanks.
-    """
-    return _UNIT_TO_SI.get(unit.strip().lower())
-
 
 def read_text_lines(path) -> list[str]:
     """All lines of a text file without their line endings (UTF-8, Latin-1 as fallback).

@@ -18,7 +18,7 @@ from ..data import Events, ForcePlate, ProvenanceStep, Subject, TimeSeries, Tria
 from ..errors import ChannelError, DataQualityWarning, InputFileError
 from ._c3d_check import check_complete, check_data_size, check_parameter_section, check_signature
 from ._c3d_emg import looks_like_emg
-from ._c3d_units import si_factor
+from ._units import si_factor
 from ._forceplates import N_CHANNELS, SUPPORTED_TYPES, plate_axes, plate_loads
 
 __all__ = ["read_c3d", "NON_MARKER_POINT_GROUPS"]

@@ -1,4 +1,5 @@
-"""Unit strings found in C3D files (POINT:UNITS, ANALOG:UNITS) and their factor to SI.
+"""Unit strings found in gait-lab files (C3D POINT:UNITS and ANALOG:UNITS, the unit rows and
+headers of .sto/.mot/.trc/.csv files) and their factor to SI: the one unit table of the readers.
 
 Private to :mod:`myoforce.io`: the readers convert on read, nothing else in the library sees
 millimetres or millivolts.
@@ -8,7 +9,7 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["si_factor", "UNIT_KINDS"]
+__all__ = ["si_factor", "si_scale", "UNIT_KINDS"]
 
 # normalized unit string -> (factor to SI, SI unit string, kind)
 _UNITS: dict[str, tuple[float, str, str]] = {
@@ -28,9 +29,20 @@ _UNITS: dict[str, tuple[float, str, str]] = {
     "kNm": (1e3, "N*m", "moment"),
     "deg": (math.pi / 180.0, "rad", "angle"),
     "rad": (1.0, "rad", "angle"),
+    "rad/s": (1.0, "rad/s", "angular velocity"),
+    "deg/s": (math.pi / 180.0, "rad/s", "angular velocity"),
+    "rad/s^2": (1.0, "rad/s^2", "angular acceleration"),
+    "deg/s^2": (math.pi / 180.0, "rad/s^2", "angular acceleration"),
+    "m/s": (1.0, "m/s", "velocity"),
+    "mm/s": (1e-3, "m/s", "velocity"),
+    "m/s^2": (1.0, "m/s^2", "acceleration"),
+    "mm/s^2": (1e-3, "m/s^2", "acceleration"),
     "W": (1.0, "W", "power"),
     "s": (1.0, "s", "time"),
     "ms": (1e-3, "s", "time"),
+    "Hz": (1.0, "Hz", "frequency"),
+    "kg": (1.0, "kg", "mass"),
+    "Pa": (1.0, "Pa", "pressure"),
     "1": (1.0, "1", "dimensionless"),
     "%": (1.0, "%", "dimensionless"),
 }
@@ -61,3 +73,13 @@ def si_factor(unit: str) -> tuple[float, str, str] | None:
     if not key:
         return None
     return _UNITS.get(key) or _UNITS_LOWER.get(key.lower())
+
+
+def si_scale(unit: str) -> tuple[str, float] | None:
+    """``(si_unit, factor)`` for a unit string of a text file header, or None when unknown.
+
+    The file value times ``factor`` is the value in ``si_unit`` (``"mm" -> ("m", 1e-3)``,
+    ``"deg" -> ("rad", pi/180)``); the same table and matching as :func:`si_factor`.
+    """
+    hit = si_factor(unit)
+    return None if hit is None else (hit[1], hit[0])
