@@ -6,11 +6,11 @@ Times in one process (Python start-up excluded):
 * OpenSim's AnalyzeTool + StaticOptimization with the baseline setup of opensim-results/
   (baseline_setup_so.xml: scaled model, reference IK, 6 Hz, GRF, weak residuals, exponent 2);
 * ``myoforce solve --method so-opensim`` end to end (model load, kinematics preparation,
-  musculotendon geometry -- computed afresh: ``solve_files`` evaluates it on its own model copy
-  and never reads a cache; the in-memory cache is cleared anyway --, solve), and the per-method
-  solve time of every
-  registered method on the same problem, also divided by the number of gait cycles in the trial
-  (2.0 s / 1.235 s right-foot stride = 1.62 cycles).
+  musculotendon geometry, solve, outputs written; the geometry is computed afresh: ``solve_files``
+  evaluates it on its own model copy and never reads a cache, and the in-memory cache is cleared
+  anyway), and the per-method solve time of every registered method on the same problem, also
+  divided by the number of gait cycles in the trial (2.0 s / 1.235 s right-foot stride = 1.62
+  cycles).
 Prints the accuracy of so-opensim against OpenSim's own activations and the speed ratio.
 """
 
@@ -153,10 +153,14 @@ def main(argv=None) -> int:
     from myoforce.model.geometry import clear_geometry_cache
 
     def ours_once():
+        # as `myoforce solve` runs: outputs written (activations.sto, forces.sto, solution.json),
+        # as OpenSim's AnalyzeTool writes its results
         clear_geometry_cache()
-        t0 = time.perf_counter()
-        out = solve_files(MODEL, IK, ID, "so-opensim", exponent=2.0, actuators=ACT, lowpass=6.0, progress=False)
-        return time.perf_counter() - t0, out
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = time.perf_counter()
+            out = solve_files(MODEL, IK, ID, "so-opensim", exponent=2.0, actuators=ACT, lowpass=6.0,
+                              progress=False, out=tmp)
+            return time.perf_counter() - t0, out
 
     ours = []
     for _ in range(args.runs):
@@ -169,7 +173,8 @@ def main(argv=None) -> int:
           f"max |diff| {np.abs(d).max():.5f} ({muscles[int(np.abs(d).max(axis=0).argmax())]}), "
           f"{int(sol.success.sum())}/{sol.n_frames} frames")
     print(f"myoforce so-opensim end to end: median {statistics.median(ours):.3f} s of {args.runs} "
-          f"(last run: load {timing['load']:.3f}, geometry {timing['geometry']:.3f}, solve {timing['solve']:.3f} s)")
+          f"(last run: load {timing['load']:.3f}, geometry {timing['geometry']:.3f}, solve {timing['solve']:.3f}, "
+          f"write {timing['write']:.3f} s)")
 
     # per-method solve time on the same problem (geometry cached)
     from myoforce.solvers import available_methods

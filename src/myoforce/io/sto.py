@@ -576,6 +576,8 @@ def write_sto(path, ts: TimeSeries, *, in_degrees: bool = False,
         fh.write("units=" + "\t".join(["s"] + units) + "\n")
         fh.write("endheader\n")
         fh.write("\t".join(["time"] + labels) + "\n")
-        for i in range(ts.n_frames):
-            fh.write(format_float(ts.time[i]) + "\t"
-                     + "\t".join(map(format_float, out[i].tolist())) + "\n")
+        has_nan = np.isnan(out).any(axis=1) if out.size else np.zeros(ts.n_frames, dtype=bool)
+        for i, row in enumerate(out.tolist()):
+            # repr is format_float for every finite double (the shortest round-trip text)
+            text = "\t".join(map(format_float, row)) if has_nan[i] else "\t".join(map(repr, row))
+            fh.write(format_float(ts.time[i]) + "\t" + text + "\n")

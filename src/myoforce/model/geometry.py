@@ -375,24 +375,33 @@ def _compute_loaded(m, state, label, kin, muscles, coordinates, missing, window)
     # Python wrapper layer is ~15 % of the geometry time (33 000 calls on a gait trial)
     speed_of, length_of = _path_functions(osim)
     set_pose = _pose_setter(osim, coord_objs, state)
+    # unit speeds of a group that drives no coupler are the same at every frame: built once
+    drives_coupler = {k for c in topo.couplers for k in c.independent}
+    fixed_u = [None if drives_coupler.intersection(g) else
+               osim.Vector.createFromMat(np.bincount(topo.u_index[list(g)], minlength=nu).astype(float))
+               for g, _reads in group_reads]
+    zero_u = osim.Vector(nu, 0.0)
     for f in range(n_f):
         set_pose(q[f])
         m.realizePosition(state)
         lengths[f] = [length_of(p, state) for p in paths]
-        for group, reads in group_reads:
-            u = np.zeros(nu)
-            for k in group:
-                u[topo.u_index[k]] = 1.0
-                if independent[k]:
-                    for c in topo.couplers:
-                        if k in c.independent:
-                            grad = c.gradient(osim, q[f, list(c.independent)])
-                            u[topo.u_index[c.dependent]] += grad[c.independent.index(k)]
-            state.setU(osim.Vector.createFromMat(u))
+        for (group, reads), u_fixed in zip(group_reads, fixed_u):
+            if u_fixed is not None:
+                state.setU(u_fixed)
+            else:
+                u = np.zeros(nu)
+                for k in group:
+                    u[topo.u_index[k]] = 1.0
+                    if independent[k]:
+                        for c in topo.couplers:
+                            if k in c.independent:
+                                grad = c.gradient(osim, q[f, list(c.independent)])
+                                u[topo.u_index[c.dependent]] += grad[c.independent.index(k)]
+                state.setU(osim.Vector.createFromMat(u))
             m.realizeVelocity(state)
             speeds = [-speed_of(p, state) for p in reads]
             arms[f, group_rows[group_key(group)], group_cols[group_key(group)]] = speeds
-        state.setU(osim.Vector(nu, 0.0))
+        state.setU(zero_u)
         if topo.has_wrap.any():
             _wrap_frame(osim, m, state, topo, coord_objs, paths, q[f], list(active) + extra, wrapping,
                         arms[f], flagged[f], window)
