@@ -48,7 +48,8 @@ def add_parser(subparsers) -> None:
     q.add_argument("--grf", default=None, help="GRF .mot (default <stem>_kinetics.mot)")
     q.add_argument("--model", default=None, help=".osim model (default: the calibrated one)")
     q.add_argument("--forward-shank", action="store_true",
-                   help="also drive the shank-foot segment with the model knee moment (knee angle vs IK)")
+                   help="also simulate the knee driven by the model (and the ID) knee moment, every other "
+                        "coordinate prescribed from IK (knee angle vs IK)")
     q.add_argument("--out", required=True, help="output folder (created if missing)")
     q.set_defaults(func=run)
     p.set_defaults(func=lambda args: (p.print_help(), 2)[1])

@@ -1,90 +1,127 @@
-"""Forward dynamics of the shank-foot segment driven by a knee moment, thigh motion prescribed.
+"""Forward dynamics of the knee driven by a knee moment, every other coordinate prescribed.
 
-The shank and the foot (tibia, talus, calcaneus, toes of one side of an OpenSim model) form one
-rigid segment that turns about the knee axis n(t) through the knee joint centre K(t); the thigh,
-hence K and n, follows the kinematics (prescribed), and the foot keeps its measured angles
-relative to the shank. Newton-Euler about the moving pivot K, projected on n (free-body
-diagram: the knee moment τ from the thigh about n, gravity m g at the centre of mass C, the
-ground reaction F and its moment about K, the joint reaction at K, which has no moment about K):
+The knee coordinate's equation of motion is that of the full OpenSim model (Simbody's
+multibody equations), with every other coordinate -- pelvis, hip (thigh), ankle, subtalar, mtp,
+the other leg, the trunk -- prescribed from the kinematics (q, q̇, q̈), the ground reactions
+applied to the feet as in inverse dynamics, muscles off (their moment is the driving moment),
+and the dependent coordinates of CoordinateCouplerConstraints on the knee
+(``knee_angle_l_beta``, the patella of Rajagopal-type models) following their constraint
+``q_d = s f(q_k)``. So the foot keeps its measured angles relative to the shank, the thigh
+moves as measured, and the knee's coupled translations, the thigh's angular velocity and the
+patella enter exactly as OpenSim has them.
 
-    I_n q̈ = τ + n·(ρ × m g) + n·M_GRF,K - m n·(ρ × a_K),
-    ρ = C - K,  I_n = nᵀ I_C n + m |ρ - (ρ·n) n|²,
+Equation. With all coordinates but the knee set at time t and the knee at (q_k, q̇_k), let
+``g(q̈_k)`` be OpenSim's inverse dynamics (``InverseDynamicsSolver``: M u̇ + bias − applied
+forces, constraints ignored) with every acceleration the prescribed one, the knee's q̈_k, and the
+dependent ones ``q̈_d = s (f'' q̇_k² + f' q̈_k)``. The admissible motion of the knee is the
+direction ``e`` (1 on the knee, ``s f'(q_k)`` on each dependent coordinate, 0 elsewhere); the
+constraint forces do no work along it and the prescribed coordinates take whatever force their
+motion needs, so the knee's equation is the projection on ``e`` (virtual work):
 
-with q the knee angle (n is measured on the model as the rotation per unit +dq, so τ, the
-generalized force of the OpenSim knee coordinate, is the moment about n). Neglected, and the
-cause of any disagreement with inverse dynamics when driven by the ID moment: the terms of the
-thigh's angular velocity (the axis n turns with the thigh), the knee's coupled translations and
-the motion of the foot relative to the shank. In the simulation ρ (and the tibia's centre of
-mass) is the IK one turned about n by q - q_IK.
+    eᵀ M e q̈_k = τ − eᵀ g(0),
 
-Inputs are made on the OpenSim side (:func:`shank_foot_inputs`); :func:`simulate_shank_foot`
-is NumPy/SciPy only.
+with ``eᵀ M e`` from ``SimbodyMatterSubsystem.multiplyByM`` and τ the generalized force of the
+knee coordinate including the share of its coupled coordinates -- the moment that muscle moment
+arms from OpenSim's ``computeMomentArm`` (:func:`~myoforce.model.geometry.musculotendon_geometry`)
+give. The knee moment of :func:`~myoforce.model.id.inverse_dynamics` is the knee row of ``g``
+alone; the dependent coordinate's row (the ``knee_angle_l_beta`` moment, the patella's inertia
+and weight) is reported separately and is small (≤ 0.07 N·m on GC5-PS).
+
+The prescribed coordinates are the piecewise quintic Hermite interpolants of the kinematics'
+(q, q̇, q̈) on their frames: on a uniform grid these equal the quintic spline that
+:func:`~myoforce.model.ik.differentiate_coordinates` differentiates, so at every frame the
+simulation sees exactly the state inverse dynamics used. The driving moment, known on the frames,
+is a cubic spline between them. Driven by the inverse-dynamics moment from IK, the simulation
+reproduces IK up to what that interpolation misses (the ground reaction steps to zero at foot off,
+between frames) and the integrator tolerance.
+
+Inputs are made on the OpenSim side (:func:`shank_foot_inputs`), which builds one private copy of
+the model with its external loads; :func:`simulate_shank_foot` integrates with SciPy and evaluates
+OpenSim at each right-hand side (no CasADi).
 
 References
 ----------
-.. [1] Winter DA (2009). Biomechanics and Motor Control of Human Movement, 4th ed., Wiley,
-   ch. 5 (Newton-Euler equations of a segment with a moving proximal joint).
+.. [1] Delp SL et al. (2007). OpenSim: open-source software to create and analyze dynamic
+   simulations of movement. IEEE Trans Biomed Eng 54(11):1940-1950.
+.. [2] Sherman MA, Seth A, Delp SL (2011). Simbody: multibody dynamics for biomedical research.
+   Procedia IUTAM 2:241-261 (prescribed motion, coordinate-coupler constraints).
+.. [3] Winter DA (2009). Biomechanics and Motor Control of Human Movement, 4th ed., Wiley,
+   ch. 5 (segment dynamics with a moving proximal joint).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import shutil
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Mapping, Sequence
 
 import numpy as np
 
 from ..data.kinematics import Kinematics
-from ..data.timeseries import TimeSeries
 from ..errors import ModelError
 
-__all__ = ["ShankFootInputs", "ShankFootSimulation", "shank_foot_inputs", "simulate_shank_foot"]
+__all__ = ["ShankFootInputs", "ShankFootSimulation", "shank_foot_inputs", "simulate_shank_foot", "knee_acceleration"]
 
 
 @dataclass(frozen=True, eq=False)
 class ShankFootInputs:
-    """Prescribed quantities on the kinematics frames (3-D, ground frame).
+    """Prescribed motion and loads of the knee simulation, on the kinematics frames.
 
     Attributes
     ----------
-    time : ndarray (n_frames,), s
-    knee_angle : ndarray (n_frames,), rad (IK)
-    knee_axis : ndarray (n_frames, 3), 1 (unit axis about which +dq turns the shank, in ground)
-    knee_centre : ndarray (n_frames, 3), m (knee joint centre: origin of the knee's child frame)
-    centre_of_mass : ndarray (n_frames, 3), m (shank-foot centre of mass, IK pose)
-    shank_centre_of_mass : ndarray (n_frames, 3), m (tibia centre of mass, IK pose)
-    inertia : ndarray (n_frames, 3, 3), kg*m^2 (shank-foot, about its centre of mass, ground axes)
+    time : ndarray of shape (n_frames,), s
+    knee_angle : ndarray of shape (n_frames,), rad
+        Knee coordinate of the kinematics (the reference the simulation is compared with).
+    knee_speed : ndarray of shape (n_frames,), rad/s
+    shank_centre_of_mass : ndarray of shape (n_frames, 3), m
+        Centre of mass of the knee's child body (``tibia_<side>``) in ground, kinematics pose.
     mass : float, kg
-    grf_time : ndarray (n_samples,), s
-    grf_force : ndarray (n_samples, 3), N (ground reaction on the foot)
-    grf_moment_origin : ndarray (n_samples, 3), N*m (its moment about the ground origin, free
-        moment included)
+        Mass of the bodies outboard of the knee (shank and foot).
+    grf_time : ndarray of shape (n_samples,), s
+    grf_force : ndarray of shape (n_samples, 3), N
+        Ground reaction on the bodies outboard of the knee, as inverse dynamics applies it
+        (filtered, then zero outside the contacts).
+    grf_moment_origin : ndarray of shape (n_samples, 3), N*m
+        Its moment about the ground origin (free moment included).
+    coordinate : str
+        The knee coordinate (``knee_angle_<side>``).
+    bodies : tuple of str
+        Bodies outboard of the knee.
     """
 
     time: np.ndarray
     knee_angle: np.ndarray
-    knee_axis: np.ndarray
-    knee_centre: np.ndarray
-    centre_of_mass: np.ndarray
+    knee_speed: np.ndarray
     shank_centre_of_mass: np.ndarray
-    inertia: np.ndarray
     mass: float
     grf_time: np.ndarray
     grf_force: np.ndarray
     grf_moment_origin: np.ndarray
+    coordinate: str = "knee_angle_l"
+    bodies: tuple = ()
+    dynamics: object = field(default=None, repr=False)
 
 
 @dataclass(frozen=True, eq=False)
 class ShankFootSimulation:
-    """Result of :func:`simulate_shank_foot` on the input frames.
+    """Result of :func:`simulate_shank_foot` on the input frames ``start:``.
 
     Attributes
     ----------
-    time : ndarray (n_frames,), s
-    knee_angle : ndarray (n_frames,), rad (simulated); knee_angle_ik : the IK one
-    shank_centre_of_mass : ndarray (n_frames, 2), m, zeroed at the first frame (initial contact)
-    shank_centre_of_mass_ik : ndarray (n_frames, 2), m, zeroed likewise
+    time : ndarray of shape (n_frames,), s
+    knee_angle : ndarray of shape (n_frames,), rad
+        Simulated (NaN after a failed integration); ``knee_angle_ik``: the kinematics' one.
+    shank_centre_of_mass : ndarray of shape (n_frames, 3), m
+        Centre of mass of the knee's child body in ground, zeroed at the first frame (initial
+        contact for a cycle from foot strike); ``shank_centre_of_mass_ik`` likewise for the
+        kinematics pose.
     metrics : dict
-        ``knee_angle``: r, ME (rad), RMSE (rad); ``shank_com_x``/``shank_com_y``: r, ME (m), RMSE (m).
-    success : bool; message : str
+        ``knee_angle``: r, ME (rad), RMSE (rad); ``shank_com_x``/``_y``/``_z``: r, ME (m), RMSE (m).
+        Empty when the integration failed.
+    success : bool
+    message : str
     """
 
     time: np.ndarray
@@ -101,113 +138,273 @@ def _vec(v) -> np.ndarray:
     return np.array([v.get(0), v.get(1), v.get(2)])
 
 
-def _rot(R) -> np.ndarray:
-    return np.array([[R.get(i, j) for j in range(3)] for i in range(3)])
+class _KneeDynamics:
+    """OpenSim side of the simulation: one model copy, its state, and the prescribed motion.
+
+    Not thread-safe (one OpenSim state is reused for every evaluation).
+    """
+
+    def __init__(self, osim, om, state, knee: str, names: Sequence[str], kin: Kinematics, couplers, mbt):
+        from scipy.interpolate import BPoly
+
+        from .ik import _uniform_step
+
+        self.osim, self.om, self.state, self.knee = osim, om, state, knee
+        cs = om.getCoordinateSet()
+        self.coords = [cs.get(n) for n in names]
+        self.locked = [bool(c.getLocked(state)) for c in self.coords]
+        self.k = list(names).index(knee)
+        # dependent coordinates on the knee: (column, function, scale)
+        self.couplers = [(list(names).index(d), f, s) for d, f, s in couplers]
+        t = np.asarray(kin.time, dtype=float)
+        dt = _uniform_step(t)
+        grid = t[0] + dt * np.arange(t.size)  # the uniform grid differentiate_coordinates uses
+        values = np.stack([kin.coordinates.values, kin.speeds.values, kin.accelerations.values], axis=1)
+        self.prescribed = BPoly.from_derivatives(grid, values)  # piecewise quintic, C2 at the frames
+        self.col_of_mobility = [list(names).index(n) for n in mbt]
+        nu = len(mbt)
+        self.mobility = {n: k for k, n in enumerate(mbt)}
+        self.solver = osim.InverseDynamicsSolver(om)
+        self.matter = om.getMatterSubsystem()
+        self.udot = osim.Vector(nu, 0.0)
+        self.direction = osim.Vector(nu, 0.0)
+        self.m_direction = osim.Vector(nu, 0.0)
+        self.x = osim.Vector(1, 0.0)
+        self.child = cs.get(knee).getJoint().getChildFrame().findBaseFrame().getName()
+        self.child_body = om.getBodySet().get(self.child)
+        self.child_mass_centre = self.child_body.getMassCenter()
+
+    def _set(self, t: float, qk: float, uk: float, realize_velocity: bool = True) -> tuple[np.ndarray, list]:
+        """Set the state at time t with the knee at (qk, uk); returns the accelerations (the knee's
+        0, its dependents' at q̈_k = 0) and the direction e as a list of (mobility, weight)."""
+        q, u, a = self.prescribed(t), self.prescribed(t, 1), self.prescribed(t, 2)
+        q[self.k], u[self.k], a[self.k] = qk, uk, 0.0
+        weights = [(self.mobility[self.knee], 1.0)]
+        for j, f, s in self.couplers:
+            self.x.set(0, qk)
+            f0, f1, f2 = f.calcValue(self.x), f.calcDerivative([0], self.x), f.calcDerivative([0, 0], self.x)
+            q[j], u[j], a[j] = s * f0, s * f1 * uk, s * f2 * uk * uk
+            weights.append((self.mobility[self.coords[j].getName()], s * f1))
+        st = self.state
+        st.setTime(float(t))
+        for c, lock, qv, uv in zip(self.coords, self.locked, q, u):
+            if not lock:
+                c.setValue(st, float(qv), False)
+                c.setSpeedValue(st, float(uv))
+        if realize_velocity:
+            self.om.realizeVelocity(st)
+        return a, weights
+
+    def acceleration(self, t: float, qk: float, uk: float, tau: float) -> float:
+        """q̈_k of the knee under the generalized force ``tau`` (N*m)."""
+        a, weights = self._set(t, qk, uk)
+        for k, j in enumerate(self.col_of_mobility):
+            self.udot.set(k, float(a[j]))
+        g = self.solver.solve(self.state, self.udot)
+        self.direction.setToZero()
+        for k, w in weights:
+            self.direction.set(k, w)
+        self.matter.multiplyByM(self.state, self.direction, self.m_direction)
+        inertia = sum(w * self.m_direction.get(k) for k, w in weights)
+        bias = sum(w * g.get(k) for k, w in weights)
+        if not inertia > 0:
+            raise ModelError(f"{self.knee}: effective inertia {inertia:g} kg*m^2 is not positive at t={t:.4f} s")
+        return (tau - bias) / inertia
+
+    def centre_of_mass(self, t: float, qk: float) -> np.ndarray:
+        """Ground position (m) of the centre of mass of the knee's child body."""
+        self._set(t, qk, 0.0, realize_velocity=False)
+        self.om.realizePosition(self.state)
+        return _vec(self.child_body.findStationLocationInGround(self.state, self.child_mass_centre))
 
 
-def shank_foot_inputs(model, kinematics: Kinematics, grf, *, side: str = "l", lowpass: float | None = 6.0,
-                      filter_order: int = 2) -> ShankFootInputs:
-    """Prescribed inputs of the shank-foot model from an OpenSim model, kinematics and a GRF file.
+def _outboard_bodies(om, root: str) -> list[str]:
+    """``root`` and every body whose chain of joints leads to it."""
+    js = om.getJointSet()
+    children = {}
+    for i in range(js.getSize()):
+        j = js.get(i)
+        children.setdefault(j.getParentFrame().findBaseFrame().getName(), []).append(
+            j.getChildFrame().findBaseFrame().getName())
+    out, todo = [], [root]
+    while todo:
+        b = todo.pop()
+        out.append(b)
+        todo += children.get(b, [])
+    return out
+
+
+def _knee_couplers(osim, om, state, knee: str) -> list:
+    """(dependent, function, scale) of each CoordinateCouplerConstraint whose independent coordinate
+    is ``knee``; ModelError for constraints the knee equation cannot handle."""
+    cons = om.getConstraintSet()
+    couplers, unsupported = [], []
+    for i in range(cons.getSize()):
+        c = cons.get(i)
+        if not c.isEnforced(state):
+            continue
+        cc = osim.CoordinateCouplerConstraint.safeDownCast(c)
+        if cc is None:
+            unsupported.append(f"{c.getName()} ({c.getConcreteClassName()})")
+            continue
+        ind = cc.getIndependentCoordinateNames()
+        couplers.append((cc, cc.getDependentCoordinateName(), [ind.get(k) for k in range(ind.getSize())]))
+    if unsupported:
+        raise ModelError(f"model {om.getName()!r}: enforced constraints other than CoordinateCouplerConstraint are "
+                         f"not supported by the knee simulation: {unsupported}")
+    on_knee = []
+    for cc, dep, independent in couplers:
+        if dep == knee:
+            raise ModelError(f"{knee} is the dependent coordinate of constraint {cc.getName()}; the knee simulation "
+                             "needs an independent knee coordinate")
+        if knee in independent:
+            if len(independent) != 1:
+                raise ModelError(f"constraint {cc.getName()} couples {dep} to {independent}; only a function of "
+                                 f"{knee} alone is supported")
+            # OpenSim's coupler: q_dep = scale_factor * f(q_independent)
+            scale = osim.PropertyHelper.getValueDouble(cc.getPropertyByName("scale_factor"))
+            on_knee.append((dep, cc.getFunction(), float(scale)))
+    knee_dependent = {d for d, _f, _s in on_knee}
+    chained = [dep for _cc, dep, independent in couplers if knee_dependent & set(independent)]
+    if chained:
+        raise ModelError(f"coupled coordinates {chained} depend on the knee through a chain of constraints "
+                         "(not supported)")
+    return on_knee
+
+
+def _external_loads(m, kin: Kinematics, kind: str, data, *, lowpass, filter_order, threshold, assignment, feet):
+    """(time, loads) as :func:`~myoforce.model.id.inverse_dynamics` applies them (same assignment,
+    filter, masking)."""
+    from .external_loads import applied_loads, assign_plates, plates_from_mot
+    from .id import _lowpass_plates
+    from .ik import _uniform_step
+
+    plates = plates_from_mot(data, threshold=threshold) if kind == "table" else data
+    assignments = assign_plates(m, kin.coordinates, plates, feet=feet, threshold=threshold, assignment=assignment)
+    if lowpass is not None:
+        plates = _lowpass_plates(plates, _uniform_step(plates[0].time), lowpass, filter_order)
+    return applied_loads(plates, assignments, threshold)
+
+
+def shank_foot_inputs(model, kinematics: Kinematics, grf, *, side: str = "l", coordinate: str | None = None,
+                      lowpass: float | None = 6.0, filter_order: int = 2, threshold: float = 20.0,
+                      assignment: Mapping[str, str | None] | None = None,
+                      feet: Mapping[str, Sequence[str]] | None = None, lab_to_opensim="auto") -> ShankFootInputs:
+    """Prepare the knee simulation: model copy with the ground reactions, prescribed motion.
 
     Parameters
     ----------
     model : OsimModel or path
-        Needs body ``tibia_<side>`` (``talus_``, ``calcn_``, ``toes_<side>`` are added when present)
-        and coordinate ``knee_angle_<side>``.
     kinematics : Kinematics
-        Coordinates on the model's names (rad, m), on the GRF file's clock.
-    grf : path or TimeSeries
-        GRF table (OpenSim ``.mot``); its plates are assigned to the feet as in inverse dynamics
-        (:func:`~myoforce.model.external_loads.assign_plates`), and force and torque are low-pass
-        filtered with ``lowpass`` (Hz) as inverse dynamics does.
+        Coordinates (rad, m) with speeds and accelerations on the model's names, on the GRF
+        clock, *as inverse dynamics used them* (already low-pass filtered: they are not filtered
+        again). Coupled coordinates may be absent; they are recomputed from their constraints as
+        inverse dynamics does (:func:`~myoforce.model.id.enforce_coupled_coordinates`).
+    grf : path (.mot, .sto, .c3d), GRF TimeSeries, Trial, list of PlateLoad, or None
+        Ground reactions, assigned to the feet and low-pass filtered (``lowpass``, Hz; force and
+        torque, not the COP) exactly as :func:`~myoforce.model.id.inverse_dynamics` does with the
+        same options. None: no external loads.
+    side : {"l", "r"}
+        Knee coordinate ``knee_angle_<side>`` unless ``coordinate`` names it.
+    threshold, assignment, feet, lab_to_opensim
+        As in :func:`~myoforce.model.id.inverse_dynamics`.
+
+    Returns
+    -------
+    ShankFootInputs
+
+    Raises
+    ------
+    ModelError
+        No such (unlocked, independent) knee coordinate, or constraints the knee equation cannot
+        handle (anything but a CoordinateCouplerConstraint of one independent coordinate).
+    ValueError
+        Kinematics lacking the knee or another unlocked model coordinate.
     """
     from .._backends import import_opensim
-    from .external_loads import applied_loads, assign_plates, plates_from_mot, read_storage
-    from .ik import _uniform_step, lowpass_columns
+    from .external_loads import write_external_loads
+    from .id import _check_names, _check_spans, _grf_source, _mobility_order, enforce_coupled_coordinates
     from .osim import _quiet_opensim, as_model
 
+    if not isinstance(kinematics, Kinematics):
+        raise TypeError(f"kinematics must be Kinematics (q, qdot, qddot as inverse dynamics used them), "
+                        f"got {type(kinematics).__name__}")
     osim = import_opensim()
     m = as_model(model)
-    q_name = f"knee_angle_{side}"
-    m.coordinate(q_name)
-    names = set(m.body_names)
-    if f"tibia_{side}" not in names:
-        raise ModelError(f"model {m.name!r} has no body tibia_{side}")
-    if q_name not in kinematics.coordinates.labels:
-        raise ValueError(f"kinematics lack coordinate {q_name!r}")
-    seg = [b for b in (f"tibia_{side}", f"talus_{side}", f"calcn_{side}", f"toes_{side}") if b in names]
-    om = m.fresh(initialize=False)  # initialized once, just below
-    with _quiet_opensim(osim):
-        state = om.initSystem()
+    knee = coordinate or f"knee_angle_{side}"
+    info = m.coordinate(knee)  # ModelError if absent
+    if info.locked or info.constrained:
+        raise ModelError(f"coordinate {knee} of model {m.name!r} is {'locked' if info.locked else 'constrained'}; "
+                         "the knee simulation needs a free, independent knee coordinate")
+    if knee not in kinematics.names:
+        raise ValueError(f"kinematics lack coordinate {knee!r} (they have {', '.join(kinematics.names[:12])}...)")
+    kin = _check_names(kinematics, m, "raise")
+    kin = enforce_coupled_coordinates(m, kin)
+    t_grf, loads = None, {}
+    if grf is not None:
+        kind, data, gname = _grf_source(grf, lab_to_opensim)
+        kin = _check_spans(kin, data[0].time if kind == "plates" else data.time, gname)
+        t_grf, loads = _external_loads(m, kin, kind, data, lowpass=lowpass, filter_order=filter_order,
+                                       threshold=threshold, assignment=assignment, feet=feet)
+
+    om = m.fresh(initialize=False)  # initialized once, below, with the loads
+    ocs = om.updCoordinateSet()
+    for i in range(ocs.getSize()):
+        ocs.get(i).setDefaultIsPrescribed(False)  # the kinematics prescribe every coordinate but the knee
+    fs = om.getForceSet()
+    for i in range(fs.getSize()):
+        f = fs.get(i)
+        if osim.Muscle.safeDownCast(f) is not None:
+            f.set_appliesForce(False)  # muscles: their moment is the driving moment
+    tmp = Path(tempfile.mkdtemp(prefix="myoforce_knee_"))
+    try:
+        with _quiet_opensim(osim):
+            if loads:
+                xml, mot = write_external_loads(tmp, t_grf, loads)
+                el = osim.ExternalLoads(str(xml), True)
+                el.setDataFileName(str(mot))
+                om.addModelComponent(el)
+            state = om.initSystem()  # the loads' data are read here
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    couplers = _knee_couplers(osim, om, state, knee)
+    mbt, _nu = _mobility_order(om, state, f"model {m.name!r}",
+                               "the knee simulation needs one mobility per coordinate (no quaternion joints)")
     cs = om.getCoordinateSet()
-    labels = kinematics.coordinates.labels
-    coords = [(cs.get(n), j) for j, n in enumerate(labels) if cs.contains(n) and not cs.get(n).isConstrained(state)]
-    bodies = [om.getBodySet().get(b) for b in seg]
-    joint = cs.get(q_name).getJoint()
-    n = kinematics.coordinates.n_frames
-    K, C, Cs, axis = (np.empty((n, 3)) for _ in range(4))
-    inertia = np.empty((n, 3, 3))
-    masses = np.array([b.getMass() for b in bodies])
-    mass = float(masses.sum())
-    local = []
-    for b in bodies:
-        I = b.getInertia()
-        mo, pr = _vec(I.getMoments()), _vec(I.getProducts())  # about the body's centre of mass (OpenSim 4)
-        local.append(np.array([[mo[0], pr[0], pr[1]], [pr[0], mo[1], pr[2]], [pr[1], pr[2], mo[2]]]))
+    names = [n for n in kin.names if cs.contains(n)]
+    missing = [n for n in mbt if n not in names]
+    if missing:
+        raise ValueError(f"kinematics lack model coordinates {missing}")
+    sel = Kinematics(kin.coordinates.select(names), kin.speeds.select(names), kin.accelerations.select(names))
+    dyn = _KneeDynamics(osim, om, state, knee, names, sel, couplers, mbt)
 
-    def pose(i, dq=0.0):
-        for c, j in coords:
-            c.setValue(state, float(kinematics.coordinates.values[i, j]) + (dq if c.getName() == q_name else 0.0), False)
-        om.realizePosition(state)
+    bodies = tuple(_outboard_bodies(om, dyn.child))
+    mass = float(sum(om.getBodySet().get(b).getMass() for b in bodies if om.getBodySet().contains(b)))
+    t = np.asarray(kin.time, dtype=float)
+    q_k, u_k = kin.coordinates.channel(knee), kin.speeds.channel(knee)
+    com = np.array([dyn.centre_of_mass(float(ti), float(qi)) for ti, qi in zip(t, q_k)])
+    if loads:
+        F = np.zeros((t_grf.size, 3))
+        Mo = np.zeros((t_grf.size, 3))
+        for (_plate, body), d in loads.items():
+            if body in bodies:
+                F += d["force"]
+                Mo += np.cross(d["point"], d["force"]) + d["torque"]
+    else:
+        t_grf, F, Mo = t[[0, -1]], np.zeros((2, 3)), np.zeros((2, 3))
+    return ShankFootInputs(time=t, knee_angle=np.asarray(q_k, dtype=float), knee_speed=np.asarray(u_k, dtype=float),
+                           shank_centre_of_mass=com, mass=mass, grf_time=np.asarray(t_grf, dtype=float),
+                           grf_force=F, grf_moment_origin=Mo, coordinate=knee, bodies=bodies, dynamics=dyn)
 
-    eps = 1e-5
-    for i in range(n):
-        pose(i)
-        K[i] = _vec(joint.getChildFrame().getPositionInGround(state))
-        R0 = _rot(bodies[0].getTransformInGround(state).R())
-        com = np.zeros(3)
-        pts = []
-        Ic = np.zeros((3, 3))
-        for b, mb, Ib in zip(bodies, masses, local):
-            c_g = _vec(b.findStationLocationInGround(state, b.getMassCenter()))
-            R = _rot(b.getTransformInGround(state).R())
-            Ic += R @ Ib @ R.T
-            pts.append((mb, c_g))
-            com += mb * c_g
-        com /= mass
-        for mb, c_g in pts:
-            d = c_g - com
-            Ic += mb * (float(d @ d) * np.eye(3) - np.outer(d, d))
-        C[i], Cs[i], inertia[i] = com, pts[0][1], Ic
-        pose(i, eps)
-        R1 = _rot(bodies[0].getTransformInGround(state).R())
-        W = (R1 @ R0.T - (R1 @ R0.T).T) / (2 * eps)  # skew matrix of the rotation per unit dq
-        w = np.array([W[2, 1], W[0, 2], W[1, 0]])
-        norm = float(np.linalg.norm(w))
-        if not norm > 0.5:
-            raise ModelError(f"coordinate {q_name} turns tibia_{side} by only {norm:.2f} rad/rad")
-        axis[i] = w / norm
-    ts = grf if isinstance(grf, TimeSeries) else read_storage(grf)
-    plates = plates_from_mot(ts)
-    assignments = assign_plates(m, kinematics.coordinates, plates)
-    t_grf, loads = applied_loads(plates, assignments)
-    F = np.zeros((t_grf.size, 3))
-    Mo = np.zeros((t_grf.size, 3))
-    foot = {f"calcn_{side}", f"toes_{side}", f"foot_{side}", f"talus_{side}"}
-    dt = _uniform_step(t_grf)
-    for (plate, body), d in loads.items():
-        if body not in foot:
-            continue
-        f, p, tq = d["force"], d["point"], d["torque"]
-        if lowpass is not None:
-            f = lowpass_columns(f, dt, lowpass, filter_order)
-            tq = lowpass_columns(tq, dt, lowpass, filter_order)
-        F += f
-        Mo += np.cross(p, f) + tq
-    return ShankFootInputs(
-        time=np.asarray(kinematics.time, dtype=float), knee_angle=np.asarray(kinematics.coordinates.channel(q_name)),
-        knee_axis=axis, knee_centre=K, centre_of_mass=C, shank_centre_of_mass=Cs, inertia=inertia, mass=mass,
-        grf_time=np.asarray(t_grf, dtype=float), grf_force=F, grf_moment_origin=Mo)
+
+def knee_acceleration(inputs: ShankFootInputs, time: float, knee_angle: float, knee_speed: float,
+                      knee_moment: float) -> float:
+    """The knee's equation of motion: q̈_k (rad/s^2) at ``time`` (s) with the knee at ``knee_angle``
+    (rad) and ``knee_speed`` (rad/s) under the generalized force ``knee_moment`` (N*m), every other
+    coordinate prescribed (the right-hand side :func:`simulate_shank_foot` integrates)."""
+    if not isinstance(inputs, ShankFootInputs) or inputs.dynamics is None:
+        raise TypeError("inputs must be the ShankFootInputs of shank_foot_inputs()")
+    return inputs.dynamics.acceleration(float(time), float(knee_angle), float(knee_speed), float(knee_moment))
 
 
 def _agreement(estimate, reference, unit: str) -> dict:
@@ -221,33 +418,34 @@ def _agreement(estimate, reference, unit: str) -> dict:
     return {"r": r, "ME": float(mean_error(estimate, reference)), "RMSE": float(rmse(estimate, reference)), "unit": unit}
 
 
-def _rodrigues(v: np.ndarray, axis: np.ndarray, angle) -> np.ndarray:
-    """Rows of ``v`` turned about the unit rows of ``axis`` by ``angle`` (rad)."""
-    angle = np.asarray(angle, dtype=float).reshape(-1, 1)
-    c, s = np.cos(angle), np.sin(angle)
-    return v * c + np.cross(axis, v) * s + axis * np.sum(axis * v, axis=1, keepdims=True) * (1 - c)
-
-
 def simulate_shank_foot(inputs: ShankFootInputs, knee_moment, *, start: int = 0, rtol: float = 1e-8,
                         atol: float = 1e-10) -> ShankFootSimulation:
-    """Integrate the shank-foot segment from the IK state at frame ``start``, driven by ``knee_moment``.
+    """Integrate the knee from the kinematics' state at frame ``start``, driven by ``knee_moment``.
+
+    Open loop: nothing pulls the simulation towards the kinematics after the first frame.
 
     Parameters
     ----------
     inputs : ShankFootInputs
+        From :func:`shank_foot_inputs`.
     knee_moment : array_like of shape (n_frames,), N*m
-        Generalized force of the knee coordinate on the input frames (model or ID moment).
+        Generalized force of the knee coordinate on the input frames (model or ID moment; see
+        the module notes for the share of the coupled coordinates); a cubic spline in between.
     start : int, default 0
         First frame (initial contact for a cycle that starts at foot strike; the foot-off frame
         for swing only). Outputs cover frames ``start:``; the centre of mass is zeroed there.
+    rtol, atol : float
+        Tolerances of SciPy's RK45 (rad, rad/s), with a step of at most one frame.
 
     Returns
     -------
     ShankFootSimulation
     """
     from scipy.integrate import solve_ivp
-    from scipy.interpolate import CubicSpline, interp1d
+    from scipy.interpolate import CubicSpline
 
+    if not isinstance(inputs, ShankFootInputs) or inputs.dynamics is None:
+        raise TypeError("inputs must be the ShankFootInputs of shank_foot_inputs()")
     t_all = inputs.time
     tau_all = np.asarray(knee_moment, dtype=float)
     if tau_all.shape != t_all.shape:
@@ -256,42 +454,24 @@ def simulate_shank_foot(inputs: ShankFootInputs, knee_moment, *, start: int = 0,
         raise ValueError("knee_moment contains NaN or infinite values")
     if not (0 <= start < t_all.size - 3):
         raise ValueError(f"start must be a frame index in [0, {t_all.size - 4}], got {start}")
+    dyn = inputs.dynamics
     sl = slice(start, None)
     t = t_all[sl]
     q_ik = inputs.knee_angle[sl]
-    q_spl = CubicSpline(t, q_ik)
-    K_spl = CubicSpline(t, inputs.knee_centre[sl], axis=0)
-    rho_ik = inputs.centre_of_mass[sl] - inputs.knee_centre[sl]
-    r_spl = CubicSpline(t, rho_ik, axis=0)
-    n_spl = interp1d(t, inputs.knee_axis[sl], axis=0)
-    I_spl = interp1d(t, inputs.inertia[sl], axis=0)
     tq = CubicSpline(t, tau_all[sl])
-    F_spl = interp1d(inputs.grf_time, inputs.grf_force, axis=0, bounds_error=False, fill_value=0.0)
-    M_spl = interp1d(inputs.grf_time, inputs.grf_moment_origin, axis=0, bounds_error=False, fill_value=0.0)
-    m = inputs.mass
-    g = np.array([0.0, -9.80665, 0.0])
 
     def rhs(time, y):
-        q, qd = y
-        nn = n_spl(time)
-        nn = nn / np.linalg.norm(nn)
-        r = _rodrigues(r_spl(time)[None, :], nn[None, :], q - float(q_spl(time)))[0]
-        K = K_spl(time)
-        aK = K_spl(time, 2)
-        F, Mo = F_spl(time), M_spl(time)
-        M_grf = Mo - np.cross(K, F)
-        r_perp = r - (r @ nn) * nn
-        In = float(nn @ I_spl(time) @ nn) + m * float(r_perp @ r_perp)
-        acc = (float(tq(time)) + nn @ np.cross(r, m * g) + nn @ M_grf - m * (nn @ np.cross(r, aK))) / In
-        return [qd, acc]
+        return [y[1], dyn.acceleration(float(time), float(y[0]), float(y[1]), float(tq(time)))]
 
-    y0 = [float(q_ik[0]), float(q_spl(t[0], 1))]
+    y0 = [float(q_ik[0]), float(inputs.knee_speed[start])]
     sol = solve_ivp(rhs, (t[0], t[-1]), y0, t_eval=t, rtol=rtol, atol=atol, method="RK45",
                     max_step=float(np.min(np.diff(t))))
     q_sim = np.full(t.shape, np.nan)
     q_sim[:sol.y.shape[1]] = sol.y[0]
     com_ik = inputs.shank_centre_of_mass[sl]
-    com_sim = inputs.knee_centre[sl] + _rodrigues(com_ik - inputs.knee_centre[sl], inputs.knee_axis[sl], q_sim - q_ik)
+    com_sim = np.full_like(com_ik, np.nan)
+    for i in range(sol.y.shape[1]):
+        com_sim[i] = dyn.centre_of_mass(float(t[i]), float(q_sim[i]))
     com_ik0 = com_ik - com_ik[0]
     com_sim0 = com_sim - com_sim[0]
     metrics = {}
