@@ -138,8 +138,9 @@ def predict_files(params, trial, *, out, kinematics=None, grf=None, model=None, 
         lines += ["", "Forward shank-foot dynamics (knee angle vs IK):", ""]
         for k, mt in result["forward_shank"].items():
             ka = mt.get("knee_angle", {})
-            lines.append(f"- driven by the {k} moment: r {ka.get('r', float('nan')):.3f}, "
-                         f"RMSE {np.rad2deg(ka.get('RMSE', float('nan'))):.1f} deg")
+            lines.append(f"- driven by the {k} moment: r {ka.get('r', float('nan')):.4f}, "
+                         f"ME {np.rad2deg(ka.get('ME', float('nan'))):.2f} deg, "
+                         f"RMSE {np.rad2deg(ka.get('RMSE', float('nan'))):.2f} deg")
     with atomic_write(out / "report.md") as fh:
         fh.write("\n".join(lines) + "\n")
     return result
@@ -171,6 +172,8 @@ def run(args) -> int:
               f"RMSE/BM {mt['RMSE_per_body_mass']:.3f} N*m/kg  nRMSE {mt['nRMSE_percent_of_peak']:.1f} %")
     for k, mt in res.get("forward_shank", {}).items():
         ka = mt.get("knee_angle", {})
-        print(f"forward shank ({k} moment): knee angle r {ka.get('r', float('nan')):.3f}")
+        nan = float("nan")
+        print(f"forward shank ({k} moment): knee angle r {ka.get('r', nan):.4f}  ME {ka.get('ME', nan):.4f} rad  "
+              f"RMSE {ka.get('RMSE', nan):.4f} rad")
     print(f"wrote {args.out}/moments.sto, activations.sto, forces.sto, metrics.json, report.md")
     return 0
