@@ -89,6 +89,9 @@ class ShankFootInputs:
         The knee coordinate (``knee_angle_<side>``).
     bodies : tuple of str
         Bodies outboard of the knee.
+    dynamics : object
+        The OpenSim side (a private model copy with the loads, its state and the prescribed
+        motion) that :func:`simulate_shank_foot` evaluates; one state, so not thread-safe.
     """
 
     time: np.ndarray
@@ -305,7 +308,11 @@ def shank_foot_inputs(model, kinematics: Kinematics, grf, *, side: str = "l", co
         torque, not the COP) exactly as :func:`~myoforce.model.id.inverse_dynamics` does with the
         same options. None: no external loads.
     side : {"l", "r"}
-        Knee coordinate ``knee_angle_<side>`` unless ``coordinate`` names it.
+        Knee coordinate ``knee_angle_<side>``.
+    coordinate : str, optional
+        Another name for the knee coordinate (overrides ``side``).
+    filter_order : int, default 2
+        Order per pass of the GRF low-pass (effective order ``2 * filter_order``).
     threshold, assignment, feet, lab_to_opensim
         As in :func:`~myoforce.model.id.inverse_dynamics`.
 
