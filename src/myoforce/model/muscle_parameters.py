@@ -57,6 +57,36 @@ EXTRA_PARAMETERS: dict[str, tuple[str, dict[str, str]]] = {
     "ignore_activation_dynamics": ("1", {"*": "ignore_activation_dynamics"}),
 }
 
+#: Millard2012 curve properties (myoforce.muscle.curves_millard2012): our name -> property path of
+#: the curve sub-object. Optional properties that a model leaves empty (the fitted-curve defaults of
+#: FiberForceLengthCurve and TendonForceLengthCurve) are read as NaN.
+_MILLARD_CURVE_PROPERTIES = {
+    "min_norm_active_fiber_length": "ActiveForceLengthCurve/min_norm_active_fiber_length",
+    "transition_norm_fiber_length": "ActiveForceLengthCurve/transition_norm_fiber_length",
+    "max_norm_active_fiber_length": "ActiveForceLengthCurve/max_norm_active_fiber_length",
+    "shallow_ascending_slope": "ActiveForceLengthCurve/shallow_ascending_slope",
+    "active_force_length_minimum_value": "ActiveForceLengthCurve/minimum_value",
+    "concentric_slope_at_vmax": "ForceVelocityCurve/concentric_slope_at_vmax",
+    "concentric_slope_near_vmax": "ForceVelocityCurve/concentric_slope_near_vmax",
+    "isometric_slope": "ForceVelocityCurve/isometric_slope",
+    "eccentric_slope_at_vmax": "ForceVelocityCurve/eccentric_slope_at_vmax",
+    "eccentric_slope_near_vmax": "ForceVelocityCurve/eccentric_slope_near_vmax",
+    "max_eccentric_velocity_force_multiplier": "ForceVelocityCurve/max_eccentric_velocity_force_multiplier",
+    "concentric_curviness": "ForceVelocityCurve/concentric_curviness",
+    "eccentric_curviness": "ForceVelocityCurve/eccentric_curviness",
+    "passive_fiber_strain_at_zero_force": "FiberForceLengthCurve/strain_at_zero_force",
+    "passive_fiber_stiffness_at_low_force": "FiberForceLengthCurve/stiffness_at_low_force",
+    "passive_fiber_stiffness_at_one_norm_force": "FiberForceLengthCurve/stiffness_at_one_norm_force",
+    "passive_fiber_curviness": "FiberForceLengthCurve/curviness",
+    "tendon_stiffness_at_one_norm_force": "TendonForceLengthCurve/stiffness_at_one_norm_force",
+    "tendon_norm_force_at_toe_end": "TendonForceLengthCurve/norm_force_at_toe_end",
+    "tendon_curviness": "TendonForceLengthCurve/curviness",
+}
+EXTRA_PARAMETERS.update({
+    key: ("1", {"Millard2012EquilibriumMuscle": path, "Millard2012AccelerationMuscle": path})
+    for key, path in _MILLARD_CURVE_PROPERTIES.items()
+})
+
 
 # --------------------------------------------------------------------------- model input
 def _opensim_model_of(model):
@@ -131,6 +161,8 @@ def _property_path(cls: str, paths: dict[str, str]) -> str | None:
 
 
 def _get_value(osim, prop) -> float:
+    if prop.size() == 0:  # an optional property left empty (OpenSim then uses a computed default)
+        return math.nan
     if prop.getTypeName() == "bool":
         return 1.0 if osim.PropertyHelper.getValueBool(prop) else 0.0
     return float(osim.PropertyHelper.getValueDouble(prop))

@@ -49,7 +49,7 @@ __all__ = [
 
 _EPS = np.finfo(float).eps
 _ROOT_EPS = math.sqrt(_EPS)
-_SIGNIFICANT_REAL = 2.0 ** -40  # SimTK::SignificantReal for double (~9.1e-13)
+_SIGNIFICANT_REAL = _EPS ** 0.875  # SimTK::SignificantReal for double (~2.0e-14)
 
 
 # --------------------------------------------------------------------------- Bezier machinery

@@ -1,0 +1,200 @@
+"""so-opensim with Millard2012EquilibriumMuscle models against OpenSim 4.6's own functions and tools.
+
+1. Muscle strength: ``millard_rigid_tendon_forces`` vs OpenSim's
+   ``Muscle::calcInextensibleTendonActiveFiberForce(s, 1.0)`` (what StaticOptimization uses) on
+   the GC5 model (Rajagopal 2015, 80 Millard muscles, PROVENANCE.md) at random poses and speeds.
+2. Static optimization: OpenSim's AnalyzeTool + StaticOptimization (exponent 2, muscle physiology,
+   ``gait2392_SO_weak_Residual_Actuators.xml``, 6 Hz) on a 20-frame window of gait2392 subject01
+   walk with the Millard version of gait2392 (``gait2392_millard2012muscle.osim``, 92 Millard
+   muscles, PROVENANCE.md), vs ``myoforce solve --method so-opensim`` on the same IK, the same
+   actuators and OpenSim's InverseDynamicsTool moments of the same model, IK, GRF and cut-off
+   (like with like, as tests/solvers/test_solver_gait2392.py does for the Thelen model).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+RESIDUALS = ("FX", "FY", "FZ", "MX", "MY", "MZ")
+
+
+def test_millard_inextensible_active_force_equals_opensim(shared_data):
+    from myoforce._backends import import_opensim
+    from myoforce.model.muscle_parameters import read_muscle_parameters
+    from myoforce.model.osim import _quiet_opensim
+    from myoforce.solvers.static_optimization_opensim import millard_rigid_tendon_forces
+
+    osim = import_opensim()
+    path = shared_data("knee-grand-challenge-GC5-PS") / "model" / "GC5.osim"
+    params = read_muscle_parameters(path)
+    assert set(params.muscle_class) == {"Millard2012EquilibriumMuscle"} and params.n_muscles == 80
+    with _quiet_opensim(osim):
+        model = osim.Model(str(path))
+        state = model.initSystem()
+    coords = model.getCoordinateSet()
+    muscles = model.getMuscles()
+    rng = np.random.default_rng(7)
+    lengths, speeds, expected = [], [], []
+    with _quiet_opensim(osim):
+        for _ in range(12):
+            for i in range(coords.getSize()):
+                c = coords.get(i)
+                if c.getMotionType() == 1 and not c.getDefaultLocked():  # rotational, free
+                    c.setValue(state, float(rng.uniform(max(c.getRangeMin(), -1.2), min(c.getRangeMax(), 1.2))), False)
+                    c.setSpeedValue(state, float(rng.normal(0.0, 3.0)))
+            model.assemble(state)
+            model.realizeVelocity(state)
+            lengths.append([muscles.get(j).getLength(state) for j in range(muscles.getSize())])
+            speeds.append([muscles.get(j).getLengtheningSpeed(state) for j in range(muscles.getSize())])
+            expected.append([muscles.get(j).calcInextensibleTendonActiveFiberForce(state, 1.0)
+                             for j in range(muscles.getSize())])
+    expected = np.array(expected)
+    active, passive = millard_rigid_tendon_forces(params, np.array(lengths), np.array(speeds))
+    # both evaluate the same closed-form expressions and Bezier curves; OpenSim's curve inversion
+    # stops at |x(u) - x| <= 2.2e-14 (tests/muscle/test_curves_millard2012.py), so ~1e-13 relative
+    # (observed max 1e-13 relative, 3e-10 N); 1e-9 relative + 1e-9 N leaves room for rounding
+    np.testing.assert_allclose(active, expected, rtol=1e-9, atol=1e-9)
+    assert (expected == 0).any() and (expected > 0).sum() > 0.8 * expected.size  # clamp case exercised
+    assert np.all(passive >= 0)
+
+
+def test_millard_and_thelen_muscles_in_one_problem(shared_data):
+    from myoforce.model.muscle_parameters import read_muscle_parameters
+    from myoforce.solvers.static_optimization_opensim import (
+        millard_rigid_tendon_forces,
+        rigid_tendon_forces,
+        thelen_rigid_tendon_forces,
+    )
+    from myoforce.data import MuscleParameters
+
+    d = shared_data("opensim-gait2392-subject01")
+    millard = read_muscle_parameters(d / "gait2392_millard2012muscle.osim").subset(["soleus_r", "vas_int_r", "tfl_r"])
+    thelen = read_muscle_parameters(d / "gait2392_thelen2003muscle.osim").subset(["med_gas_r", "rect_fem_r"])
+    keys = sorted(set(millard.extras) | set(thelen.extras))
+    nan = lambda n: np.full(n, np.nan)
+    mixed = MuscleParameters(
+        names=("soleus_r", "med_gas_r", "vas_int_r", "rect_fem_r", "tfl_r"),
+        **{f: np.array([getattr(millard, f)[0], getattr(thelen, f)[0], getattr(millard, f)[1],
+                        getattr(thelen, f)[1], getattr(millard, f)[2]])
+           for f in ("max_isometric_force", "optimal_fiber_length", "tendon_slack_length",
+                     "pennation_angle_at_optimal", "max_contraction_velocity")},
+        muscle_class=("Millard2012EquilibriumMuscle", "Thelen2003Muscle", "Millard2012EquilibriumMuscle",
+                      "Thelen2003Muscle", "Millard2012EquilibriumMuscle"),
+        extras={k: np.array([*(np.asarray(millard.extras.get(k, nan(3)))[[0]]), *(np.asarray(thelen.extras.get(k, nan(2)))[[0]]),
+                             *(np.asarray(millard.extras.get(k, nan(3)))[[1]]), *(np.asarray(thelen.extras.get(k, nan(2)))[[1]]),
+                             *(np.asarray(millard.extras.get(k, nan(3)))[[2]])]) for k in keys},
+    )
+    rng = np.random.default_rng(3)
+    lopt, lts = mixed.optimal_fiber_length, mixed.tendon_slack_length
+    lengths = lts + lopt * rng.uniform(0.6, 1.4, (8, 5))
+    speeds = rng.normal(0.0, 0.3, (8, 5))
+    a, p = rigid_tendon_forces(mixed, lengths, speeds)
+    am, pm = millard_rigid_tendon_forces(millard, lengths[:, [0, 2, 4]], speeds[:, [0, 2, 4]])
+    at, pt = thelen_rigid_tendon_forces(thelen, lengths[:, [1, 3]], speeds[:, [1, 3]])
+    np.testing.assert_array_equal(a[:, [0, 2, 4]], am)
+    np.testing.assert_array_equal(a[:, [1, 3]], at)
+    np.testing.assert_array_equal(p[:, [0, 2, 4]], pm)
+    np.testing.assert_array_equal(p[:, [1, 3]], pt)
+
+
+def test_so_opensim_refuses_unsupported_muscle_class(shared_data):
+    from myoforce.errors import SolverError
+    from myoforce.solvers.static_optimization_opensim import rigid_tendon_forces
+    from myoforce.model.muscle_parameters import read_muscle_parameters
+
+    p = read_muscle_parameters(shared_data("opensim-gait2392-subject01") / "gait2392_millard2012muscle.osim")
+    p = p.subset(p.names[:2])
+    p = p.replace(muscle_class=("DeGrooteFregly2016Muscle", p.muscle_class[1]))
+    with pytest.raises(SolverError, match="DeGrooteFregly2016Muscle"):
+        rigid_tendon_forces(p, np.full((1, 2), 0.2), np.zeros((1, 2)))
+
+
+@pytest.fixture(scope="module")
+def gait2392_millard(shared_data, tmp_path_factory):
+    """OpenSim ID (whole trial) and StaticOptimization (frames 40-59) of the Millard gait2392 model."""
+    from myoforce._backends import import_opensim
+    from myoforce.io.sto import read_sto, write_sto
+    from myoforce.model.osim import _quiet_opensim
+
+    osim = import_opensim()
+    d = shared_data("opensim-gait2392-subject01")
+    model = d / "gait2392_millard2012muscle.osim"
+    ik = d / "opensim-results/subject01_walk1_ik.mot"
+    grf = d / "subject01_walk1_grf.xml"
+    act = d / "gait2392_SO_weak_Residual_Actuators.xml"
+    out = tmp_path_factory.mktemp("millard_so")
+    t = read_sto(ik, rotational=()).time
+    start, end = float(t[40]), float(t[59])  # 20 frames of right-leg stance
+
+    idt = osim.InverseDynamicsTool()
+    idt.setModelFileName(str(model))
+    idt.setCoordinatesFileName(str(ik))
+    idt.setLowpassCutoffFrequency(6.0)
+    idt.setExternalLoadsFileName(str(grf))
+    idt.setResultsDir(str(out))
+    idt.setOutputGenForceFileName("id.sto")
+    excluded = osim.ArrayStr()
+    excluded.append("Muscles")
+    idt.setExcludedForces(excluded)
+    idt.setStartTime(float(t[0]))
+    idt.setEndTime(float(t[-1]))
+    idt.printToXML(str(out / "setup_id.xml"))
+
+    tool = osim.AnalyzeTool()
+    tool.setName("so")
+    tool.setModelFilename(str(model))
+    tool.setCoordinatesFileName(str(ik))
+    tool.setLowpassCutoffFrequency(6.0)
+    tool.setExternalLoadsFileName(str(grf))
+    tool.setResultsDir(str(out))
+    tool.setInitialTime(start)
+    tool.setFinalTime(end)
+    tool.setReplaceForceSet(False)
+    files = osim.ArrayStr()
+    files.append(str(act))
+    tool.setForceSetFiles(files)
+    so = osim.StaticOptimization()
+    so.setName("SO")
+    so.setActivationExponent(2)
+    so.setUseModelForceSet(True)
+    so.setUseMusclePhysiology(True)
+    so.setStepInterval(1)
+    so.setStartTime(start)
+    so.setEndTime(end)
+    tool.getAnalysisSet().cloneAndAppend(so)
+    tool.printToXML(str(out / "setup_so.xml"))
+    with _quiet_opensim(osim):
+        osim.InverseDynamicsTool(str(out / "setup_id.xml")).run()
+        osim.AnalyzeTool(str(out / "setup_so.xml"), True).run()
+    ref = read_sto(out / "so_SO_activation.sto", rotational=())
+    moments = read_sto(out / "id.sto").between(ref.time[0] - 1e-6, ref.time[-1] + 1e-6)
+    write_sto(out / "id_window.sto", moments)
+    return {"model": model, "ik": ik, "actuators": act, "moments": out / "id_window.sto", "ref": ref, "out": out}
+
+
+def test_so_opensim_millard_reproduces_opensim(gait2392_millard):
+    from myoforce.cli import main
+    from myoforce.io.sto import read_sto
+
+    g = gait2392_millard
+    out = g["out"] / "myoforce"
+    rc = main(["solve", "--model", str(g["model"]), "--kinematics", str(g["ik"]), "--moments", str(g["moments"]),
+               "--method", "so-opensim", "--exponent", "2", "--actuators", str(g["actuators"]),
+               "--lowpass", "6", "--out", str(out), "--no-progress"])
+    assert rc == 0
+    ours = read_sto(out / "activations.sto", rotational=())
+    ref = g["ref"]
+    muscles = [x for x in ref.labels if x not in RESIDUALS]
+    assert len(muscles) == 92 and ref.n_frames == 20
+    np.testing.assert_allclose(ours.time, ref.time, atol=1e-6)
+    diff = ours.select(muscles).values - ref.select(muscles).values
+    rms = float(np.sqrt(np.mean(diff ** 2)))
+    worst = float(np.max(np.abs(diff)))
+    print(f"\nMillard gait2392, 20 frames x 92 muscles: activation RMS {rms:.5f}, max |diff| {worst:.5f} "
+          f"({muscles[int(np.argmax(np.abs(diff).max(axis=0)))]})")
+    # acceptance of issue 5: RMS <= 0.02 over all muscles and frames, per-muscle max <= 0.1.
+    # IPOPT in OpenSim stops at a convergence tolerance of 1e-4 and stays strictly inside the
+    # lower bound 0.01, so agreement to ~1e-2 is what is possible; observed RMS 8e-4, max 6e-3
+    assert rms <= 0.02, rms
+    assert worst <= 0.1, worst
