@@ -122,31 +122,44 @@ def test_bad_input_mapping_names_absent_muscle(gc5):
 
 
 def test_forward_shank_driven_by_model_moment(gc5):
-    """Knee angle of the shank-foot segment driven by the held-out model moment vs IK.
+    """Knee angle of the knee simulation driven by the held-out model moment vs IK, swing only.
 
-    Swing only (from foot off, where the GRF vanishes): the open-loop stance simulation drifts
-    even with the inverse-dynamics moment (docs/validation.md), which the full-cycle check
-    records as xfail below.
+    The simulation is the knee row of the full GC5 model with every other coordinate prescribed
+    from the 6 Hz-filtered IK and the GRF applied as in inverse dynamics
+    (myoforce.model.forward_shank). Driven by the ID moment it gives back IK over the whole
+    cycle (checked here and in tests/model/test_forward_shank_gc5.py); from foot off (GRF zero)
+    the model moment meets the issue-7 target r >= 0.95. The whole-cycle target with the model
+    moment is the xfail below.
     """
     from myoforce.model.forward_shank import shank_foot_inputs, simulate_shank_foot
 
-    folder, model, predictions, _w = gc5
-    pred = predictions["ss9"]
-    inp = shank_foot_inputs(model._model(), pred.prepared.kinematics, pred.prepared.files.grf)
-    fy = np.interp(inp.time, inp.grf_time, inp.grf_force[:, 1])
-    off = int(np.flatnonzero(fy < 20.0)[0])  # first frame without left-foot load (20 N threshold)
-    sim = simulate_shank_foot(inp, pred.model_moment("knee_angle_l"), start=off)
-    assert sim.success
-    assert sim.metrics["knee_angle"]["r"] >= 0.95
+    _folder, model, predictions, _w = gc5
+    for s in HELD_OUT:
+        pred = predictions[s]
+        inp = shank_foot_inputs(model._model(), pred.prepared.kinematics, pred.prepared.files.grf)
+        fy = np.interp(inp.time, inp.grf_time, inp.grf_force[:, 1])
+        off = int(np.flatnonzero(fy < 20.0)[0])  # first frame without left-foot load (20 N threshold)
+        sim = simulate_shank_foot(inp, pred.model_moment("knee_angle_l"), start=off)
+        assert sim.success
+        assert sim.metrics["knee_angle"]["r"] >= 0.95, s  # issue 7 target
+        # the same simulation driven by the ID moment is IK: the forward model is not the limit
+        # (r >= 0.999: the frame-sampled moment misses the GRF step at foot off, ~1 deg at most;
+        # see tests/model/test_forward_shank_gc5.py)
+        sim_id = simulate_shank_foot(inp, pred.id_moment("knee_angle_l"))
+        assert sim_id.metrics["knee_angle"]["r"] >= 0.999, s
 
 
-@pytest.mark.xfail(reason="full-cycle open-loop shank-foot simulation drifts in stance, also with the ID moment "
-                          "(model-ID mismatch 2-19 N*m); see docs/validation.md", strict=False)
+@pytest.mark.xfail(reason="issue 7 target r >= 0.95 over the whole cycle not reached with the held-out model "
+                          "moment (ss9 r 0.36, ss11 r 0.42): open loop in stance, the 6-7 N*m moment error "
+                          "makes the knee diverge within 0.15 s (a constant 1 N*m offset on the ID moment "
+                          "already gives 6.5 deg RMSE), while the ID moment reproduces IK (r 0.9998); "
+                          "see docs/validation.md", strict=True)
 def test_forward_shank_full_cycle_target(gc5):
     from myoforce.model.forward_shank import shank_foot_inputs, simulate_shank_foot
 
     _folder, model, predictions, _w = gc5
-    pred = predictions["ss9"]
-    inp = shank_foot_inputs(model._model(), pred.prepared.kinematics, pred.prepared.files.grf)
-    sim = simulate_shank_foot(inp, pred.model_moment("knee_angle_l"))
-    assert sim.metrics["knee_angle"]["r"] >= 0.95
+    for s in HELD_OUT:
+        pred = predictions[s]
+        inp = shank_foot_inputs(model._model(), pred.prepared.kinematics, pred.prepared.files.grf)
+        sim = simulate_shank_foot(inp, pred.model_moment("knee_angle_l"))
+        assert sim.metrics["knee_angle"]["r"] >= 0.95, s
