@@ -198,3 +198,133 @@ def test_so_opensim_millard_reproduces_opensim(gait2392_millard):
     # lower bound 0.01, so agreement to ~1e-2 is what is possible; observed RMS 8e-4, max 6e-3
     assert rms <= 0.02, rms
     assert worst <= 0.1, worst
+
+
+@pytest.fixture(scope="module")
+def gc5_so(shared_data, tmp_path_factory):
+    """OpenSim ID and StaticOptimization (frames 10-29 of ss1: left stance) of the GC5 model.
+
+    The IK file is copied with the patella coordinates ``knee_angle_*_beta`` in radians: they are
+    "coupled" coordinates, which OpenSim (and myoforce) do not convert from degrees, and the file
+    gives them in degrees (equal to the knee angle, which their coupler constraint requires). The
+    external loads are the plates assigned to the feet by myoforce (one XML for both sides).
+    """
+    from myoforce._backends import import_opensim
+    from myoforce.contact._loads import prepare_external_loads
+    from myoforce.io.sto import read_sto, write_sto
+    from myoforce.model.id import read_kinematics
+    from myoforce.model.osim import _quiet_opensim, load_model
+
+    osim = import_opensim()
+    d = shared_data("knee-grand-challenge-GC5-PS")
+    model_path = d / "model" / "GC5.osim"
+    out = tmp_path_factory.mktemp("gc5_so")
+    lines = (d / "PS_ngait_og_ss1_kinematics.mot").read_text().splitlines()
+    h = next(i for i, x in enumerate(lines) if x.strip().lower() == "endheader")
+    cols = lines[h + 1].split("\t")
+    data = np.array([x.split() for x in lines[h + 2:] if x.strip()], dtype=float)
+    for side in "rl":
+        np.testing.assert_allclose(data[:, cols.index(f"knee_angle_{side}_beta")],
+                                   data[:, cols.index(f"knee_angle_{side}")], atol=1e-8)  # coupler: beta = knee
+        data[:, cols.index(f"knee_angle_{side}_beta")] = np.radians(data[:, cols.index(f"knee_angle_{side}")])
+    ik = out / "ik.mot"
+    ik.write_text("\n".join(lines[:h + 2] + ["\t".join(f"{v:.12g}" for v in row) for row in data]) + "\n")
+    model = load_model(model_path)
+    with _quiet_opensim(osim):
+        kin = read_kinematics(ik, model, lowpass=6.0)
+        loads = prepare_external_loads(model, kin.coordinates, d / "PS_ngait_og_ss1_kinetics.mot", None, out,
+                                       lowpass=6.0, threshold=20.0, assignment=None, lab_to_opensim="auto")
+    t = read_sto(ik, rotational=()).time
+    start, end = float(t[10]), float(t[29])
+
+    idt = osim.InverseDynamicsTool()
+    idt.setModelFileName(str(model_path))
+    idt.setCoordinatesFileName(str(ik))
+    idt.setLowpassCutoffFrequency(6.0)
+    idt.setExternalLoadsFileName(str(loads.xml))
+    idt.setResultsDir(str(out))
+    idt.setOutputGenForceFileName("id.sto")
+    excluded = osim.ArrayStr()
+    excluded.append("Muscles")
+    excluded.append("Actuators")
+    idt.setExcludedForces(excluded)
+    idt.setStartTime(float(t[0]))
+    idt.setEndTime(float(t[-1]))
+    idt.printToXML(str(out / "setup_id.xml"))
+    tool = osim.AnalyzeTool()
+    tool.setName("so")
+    tool.setModelFilename(str(model_path))
+    tool.setCoordinatesFileName(str(ik))
+    tool.setLowpassCutoffFrequency(6.0)
+    tool.setExternalLoadsFileName(str(loads.xml))
+    tool.setResultsDir(str(out))
+    tool.setInitialTime(start)
+    tool.setFinalTime(end)
+    tool.setReplaceForceSet(False)
+    so = osim.StaticOptimization()
+    so.setName("SO")
+    so.setActivationExponent(2)
+    so.setUseModelForceSet(True)  # the model's 19 CoordinateActuators (pelvis, lumbar, reserves)
+    so.setUseMusclePhysiology(True)
+    so.setStepInterval(1)
+    so.setStartTime(start)
+    so.setEndTime(end)
+    tool.getAnalysisSet().cloneAndAppend(so)
+    tool.printToXML(str(out / "setup_so.xml"))
+    with _quiet_opensim(osim):
+        osim.InverseDynamicsTool(str(out / "setup_id.xml")).run()
+        osim.AnalyzeTool(str(out / "setup_so.xml"), True).run()
+        m = osim.Model(str(model_path))
+    # the same actuators for myoforce: the model's CoordinateActuators as a ForceSet file
+    fs = osim.ForceSet()
+    for i in range(m.getForceSet().getSize()):
+        if m.getForceSet().get(i).getConcreteClassName() == "CoordinateActuator":
+            fs.cloneAndAppend(m.getForceSet().get(i))
+    fs.printToXML(str(out / "actuators.xml"))
+    ref = read_sto(out / "so_SO_activation.sto", rotational=())
+    # moments: OpenSim ID on the window; the patella coupler (beta = knee angle, slope 1) moves the
+    # beta generalized force onto the knee, as the constrained dynamics of OpenSim's SO do; the
+    # locked subtalar and mtp coordinates are not solved for by OpenSim either
+    mom = read_sto(out / "id.sto").between(ref.time[0] - 1e-6, ref.time[-1] + 1e-6)
+    values, labels = mom.values.copy(), list(mom.labels)
+    for side in "rl":
+        values[:, labels.index(f"knee_angle_{side}_moment")] += values[:, labels.index(f"knee_angle_{side}_beta_force")]
+    keep = [k for k, x in enumerate(labels) if not x.startswith(("knee_angle_r_beta", "knee_angle_l_beta",
+                                                                 "subtalar", "mtp"))]
+    write_sto(out / "id_window.sto", type(mom)(mom.time, values[:, keep], [labels[k] for k in keep],
+                                               [mom.units[k] for k in keep], frame=mom.frame, name=mom.name))
+    names = tuple(m.getMuscles().get(i).getName() for i in range(m.getMuscles().getSize()))
+    return {"model": model_path, "ik": ik, "actuators": out / "actuators.xml", "moments": out / "id_window.sto",
+            "ref": ref, "out": out, "muscles": names}
+
+
+def test_so_opensim_gc5_reproduces_opensim(gc5_so):
+    from myoforce.cli import main
+    from myoforce.io.sto import read_sto
+
+    g = gc5_so
+    out = g["out"] / "myoforce"
+    rc = main(["solve", "--model", str(g["model"]), "--kinematics", str(g["ik"]), "--moments", str(g["moments"]),
+               "--method", "so-opensim", "--exponent", "2", "--actuators", str(g["actuators"]),
+               "--lowpass", "6", "--out", str(out), "--no-progress"])
+    assert rc == 0
+    ours = read_sto(out / "activations.sto", rotational=())
+    ref = g["ref"]
+    muscles = list(g["muscles"])
+    assert len(muscles) == 80 and ref.n_frames == 20
+    np.testing.assert_allclose(ours.time, ref.time, atol=1e-6)
+    diff = ours.select(muscles).values - ref.select(muscles).values
+    rms = float(np.sqrt(np.mean(diff ** 2)))
+    worst = float(np.max(np.abs(diff)))
+    print(f"\nGC5 ss1, 20 frames x 80 muscles: activation RMS {rms:.5f}, max |diff| {worst:.5f} "
+          f"({muscles[int(np.argmax(np.abs(diff).max(axis=0)))]})")
+    # acceptance of issue 5 (RMS <= 0.02, per-muscle max <= 0.1). Observed RMS 0.0025, max 0.051
+    # (soleus_r, first two frames). The muscle model is not the cause: with OpenSim's own path
+    # lengths and lengthening speeds the strengths F0 agree to 1e-13 (test above). The remaining
+    # difference is in the lengthening speeds of some wrapping paths: OpenSim's own speed (and
+    # computeMomentArm) is not the derivative of its own path length there (gasmed_r at frame 10:
+    # knee moment arm 0.0201 m from computeMomentArm, 0.0077 m from central differences of
+    # OpenSim's path length, which myoforce's geometry uses), so F0 differs by up to 50 % for a few
+    # muscle-frames (docs/solvers.md).
+    assert rms <= 0.02, rms
+    assert worst <= 0.1, worst
