@@ -1,9 +1,10 @@
 """EMG-driven calibration on knee-grand-challenge-GC5-PS (issue 7 acceptance: <= 60 s on 2 cores).
 
-Run:  python benchmarks/bench_emg_driven.py [--runs 1] [--hybrid]
+Run:  python benchmarks/bench_emg_driven.py [--runs 1] [--hybrid] [--no-synergists]
 
-Calibrates the default model (15 EMG muscles, left knee, delays 10/20/30/40 samples, 3 starts)
-on ss1, ss3, ss8 and predicts ss9, ss11. Prints, separately:
+Calibrates the default model (15 EMG muscles and semiten, bfsh, vasint driven by the semimem,
+bifeml, vaslat channels; left knee, delays 10/20/30/40 samples, 3 starts) on ss1, ss3, ss8 and
+predicts ss9, ss11. Prints, separately:
 * the OpenSim-side preparation (C3D, envelopes, inverse dynamics, musculotendon geometry) of the
   three calibration trials;
 * the calibration proper (CasADi graph + IPOPT runs in the CasADi worker process), which is the
@@ -29,6 +30,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--runs", type=int, default=1, help="calibrations to time (preparation reused)")
     parser.add_argument("--hybrid", action="store_true", help="hybrid mode (static optimization for muscles without EMG)")
+    parser.add_argument("--no-synergists", action="store_true",
+                        help="leave out the knee muscles without EMG (semiten, bfsh, vasint) instead of driving them "
+                             "by their synergist's channel (the default before the cross-validation)")
     args = parser.parse_args()
     warnings.simplefilter("ignore")
     from myoforce.solvers.emg_driven import EMGDrivenModel
@@ -36,13 +40,14 @@ def main() -> None:
     trials = [DATA / f"PS_ngait_og_{s}.c3d" for s in ("ss1", "ss3", "ss8")]
     print(f"load average before: {os.getloadavg()[0]:.2f} (cores: {os.cpu_count()})")
     t0 = time.perf_counter()
-    model = EMGDrivenModel(DATA / "model" / "GC5.osim", hybrid=args.hybrid).fit(trials)
+    options = {"hybrid": args.hybrid, "synergists": None if args.no_synergists else "auto"}
+    model = EMGDrivenModel(DATA / "model" / "GC5.osim", **options).fit(trials)
     first = time.perf_counter() - t0
     r = model.calibration_report_
     seconds = [r.seconds]
     prepared = model.prepared_
     for _ in range(args.runs - 1):
-        m2 = EMGDrivenModel(DATA / "model" / "GC5.osim", hybrid=args.hybrid).fit(prepared)
+        m2 = EMGDrivenModel(DATA / "model" / "GC5.osim", **options).fit(prepared)
         seconds.append(m2.calibration_report_.seconds)
     print(f"preparation (OpenSim side, 3 trials): {r.preparation_seconds:.1f} s")
     print(f"calibration (CasADi + IPOPT, {len(r.starts)} runs): {statistics.median(seconds):.1f} s "

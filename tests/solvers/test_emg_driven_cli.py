@@ -35,7 +35,14 @@ def test_calibrate_writes_parameters_and_report(cli_run):
     assert payload["format"] == "myoforce-emg-driven-parameters"
     p = payload["parameters"]
     assert p["coordinates"] == ["knee_angle_l"] and p["delay_samples"] == 20
-    assert len(p["muscles"]) == len(p["channels"]) == len(p["coefficient"]) == 15
+    # 16 channels minus the flat gracilis = 15 EMG muscles, plus the three knee muscles without a
+    # channel of their own (PROVENANCE.md lists none for them), driven by their synergist's channel
+    assert len(p["muscles"]) == len(p["channels"]) == len(p["coefficient"]) == 18
+    channel_of = dict(zip(p["muscles"], p["channels"]))
+    assert {mu: channel_of[mu] for mu in ("semiten_l", "bfsh_l", "vasint_l")} == {
+        "semiten_l": "semimem", "bfsh_l": "bifeml", "vasint_l": "vaslat"}
+    assert payload["calibration_report"]["synergists"] == {"semiten_l": "semimem_l", "bfsh_l": "bflh_l",
+                                                           "vasint_l": "vaslat_l"}
     assert "calibration_report" in payload and "at_bounds" in payload["calibration_report"]
     assert params.with_suffix(".report.md").read_text().startswith("## EMG-driven calibration")
 
@@ -47,7 +54,7 @@ def test_predict_outputs(cli_run):
     assert set(moments.units) == {"N*m"}
     acts = read_sto(pred / "activations.sto")
     forces = read_sto(pred / "forces.sto")
-    assert acts.labels == forces.labels and acts.n_channels == 15
+    assert acts.labels == forces.labels and acts.n_channels == 18  # 15 EMG + 3 synergist-driven muscles
     assert np.all(np.isfinite(forces.values))
     metrics = json.loads((pred / "metrics.json").read_text())
     m = metrics["metrics"]["knee_angle_l"]

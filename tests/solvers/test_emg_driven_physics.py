@@ -13,7 +13,7 @@ import numpy as np
 from myoforce._backends import import_opensim
 from myoforce.muscle import HillMuscleImprovedLloydBesier2003
 from myoforce.solvers._emg_driven_casadi import (
-    PARAMETER_BOUNDS, CalibrationData, TrialArrays, calibrate, model_moments_casadi,
+    PARAMETER_BOUNDS, PER_MUSCLE as PER_MUSCLE_NAMES, CalibrationData, TrialArrays, calibrate, model_moments_casadi,
 )
 from myoforce.solvers._emg_driven_physics import filter_input, hill_forces, neural_numpy, shape_activation
 from myoforce._backends import call_with_casadi
@@ -190,3 +190,64 @@ def test_per_muscle_delays_are_found():
     assert res["objective"] < 1e-8
     shared = call_with_casadi(calibrate, _data(trials, delays=(0, 20, 40), n_starts=1))
     assert shared["objective"] > 10 * res["objective"]
+
+
+def _known_trials(delay=20):
+    trials = []
+    for k, phase in enumerate((0.0, 1.3)):
+        tr = _trial(f"t{k}", phase=phase)
+        _a, F = _forces(tr, TRUE, delay)
+        trials.append(TrialArrays(tr.name, tr.emg, tr.frame_index, tr.frame_weight, tr.lengths, tr.velocities,
+                                  tr.moment_arms, np.einsum("fm,fmc->fc", F, tr.moment_arms)))
+    return trials
+
+
+def _tracking_numpy(trials, params, delay):
+    """Mean over frames of Σ_coordinates ((M - M_ID) / peak |M_ID|)², recomputed with NumPy."""
+    peak = np.max(np.vstack([np.abs(t.id_moments) for t in trials]), axis=0)
+    sq, n = 0.0, 0
+    for tr in trials:
+        _a, F = _forces(tr, params, delay)
+        M = np.einsum("fm,fmc->fc", F, tr.moment_arms)
+        sq += np.sum(((M - tr.id_moments) / peak) ** 2)
+        n += M.shape[0]
+    return sq / n
+
+
+def test_regularization_adds_the_stated_penalty_and_pulls_to_the_initial_values():
+    """objective = tracking + w Σ ((x - x0) / (upper - lower))² over the calibrated parameters;
+    the tracking part is recomputed here with NumPy from the returned parameters."""
+    trials = _known_trials()
+    weights = {k: 1e3 for k in PARAMETER_BOUNDS}
+    res = call_with_casadi(calibrate, _data(trials, delays=(20,), n_starts=1, regularization=weights))
+    P = res["parameters"]
+    penalty = sum(1e3 * np.sum(((P[k] - x0) / (hi - lo)) ** 2) if k in PER_MUSCLE_NAMES else
+                  1e3 * ((P[k][0] - x0) / (hi - lo)) ** 2 for k, (lo, hi, x0) in PARAMETER_BOUNDS.items())
+    tracking = _tracking_numpy(trials, P, 20)
+    # the same sums evaluated twice (CasADi graph vs NumPy chain): rounding only
+    assert np.isclose(res["tracking_objective"], tracking, rtol=1e-9, atol=0)
+    assert np.isclose(res["objective"], tracking + penalty, rtol=1e-9, atol=0)
+    # stationarity: |x - x0| / range = |d tracking / d ξ| / (2 w); the tracking objective is O(1)
+    # (moments / peak) with O(1) sensitivities, so w = 1e3 leaves every parameter within 1 % of
+    # its range from the initial value (and the true parameters are further away than that)
+    for k, (lo, hi, x0) in PARAMETER_BOUNDS.items():
+        assert np.all(np.abs(P[k] - x0) <= 0.01 * (hi - lo)), k
+    assert np.max(np.abs(TRUE["coefficient"] - 0.5)) > 0.1  # the truth is 11 % of c's range away or more
+    # no regularization: the exact fit (objective 0) is reached and the tracking part is all of it
+    free = call_with_casadi(calibrate, _data(trials, delays=(20,), n_starts=1))
+    assert free["objective"] < 1e-8
+    assert np.isclose(free["tracking_objective"], free["objective"], rtol=1e-6, atol=1e-15)
+
+
+def test_bound_scaled_variables_reach_the_same_exact_fit():
+    """variable_scaling="bounds" (IPOPT on (x - lower) / (upper - lower)) changes the numerics only:
+    the moments made with known parameters are reproduced and the true delay is found."""
+    res = call_with_casadi(calibrate, _data(_known_trials(), delays=(0, 20, 40), n_starts=1,
+                                            variable_scaling="bounds"))
+    assert res["delay"] == 20
+    assert res["objective"] < 1e-8  # as the unscaled test above: 0.01 % of the peak RMS
+    for name, (lo, hi, _x0) in PARAMETER_BOUNDS.items():
+        assert np.all(res["parameters"][name] >= lo - 1e-9) and np.all(res["parameters"][name] <= hi + 1e-9)
+    tracking = _tracking_numpy(_known_trials(), res["parameters"], 20)
+    # the parameters are mapped back from [0, 1] correctly: NumPy on them gives the same objective
+    assert np.isclose(tracking, res["tracking_objective"], rtol=1e-6, atol=1e-14)

@@ -90,6 +90,8 @@ class CalibrationData:
     unmeasured_max_contraction_velocity: np.ndarray | None = None
     unmeasured_damping: float = 0.1
     hybrid_weight: float = 0.01
+    regularization: dict = field(default_factory=dict)  # parameter -> weight of ((x - x0)/(ub - lb))²
+    variable_scaling: str = "none"  # or "bounds": IPOPT works on (x - lower) / (upper - lower) in [0, 1]
 
 
 # ----------------------------------------------------------------------------- layout
@@ -173,7 +175,9 @@ def _scales(data: CalibrationData) -> np.ndarray:
 def _build(ca, data: CalibrationData):
     """The NLP with the (delay-dependent) filter input of each trial as a parameter."""
     layout = _layout(data)
-    x = ca.SX.sym("p", len(layout))
+    lo_x, range_x = _bounds_affine(layout, data)
+    decision = ca.SX.sym("p", len(layout))
+    x = ca.DM(lo_x) + ca.DM(range_x) * decision if data.variable_scaling == "bounds" else decision
     P = _expand(ca, x, layout, data)
     scale = _scales(data)
     n_total = sum(t.lengths.shape[0] for t in data.trials)
@@ -194,17 +198,34 @@ def _build(ca, data: CalibrationData):
         if a_u is not None:  # hybrid: the static-optimization term as residuals sqrt(w) a
             res.append(np.sqrt(data.hybrid_weight) * ca.vec(a_u))
     r_track = ca.vertcat(*res[::2]) if data.unmeasured else ca.vertcat(*res)
+    # regularization toward the initial values: w Σ ((x - x0) / (ub - lb))² added to the mean
+    # squared error, i.e. residuals sqrt(w N) (x - x0) / (ub - lb) next to the N tracking residuals
+    reg = [np.sqrt(data.regularization.get(name, 0.0) * n_total) * (x[k] - x0) / (hi - lo)
+           for k, (name, _j, lo, hi, x0) in enumerate(layout) if data.regularization.get(name, 0.0) > 0 and hi > lo]
+    if reg:
+        res.append(ca.vertcat(*reg))
     r = ca.vertcat(*res)
     f = ca.sumsqr(r) / n_total
     # order the two filter poles (gamma1 <= gamma2) to remove their exchange symmetry
     i1 = [k for k, e in enumerate(layout) if e[0] == "gamma1"]
     i2 = [k for k, e in enumerate(layout) if e[0] == "gamma2"]
     g = ca.vertcat(*[x[a] - x[b] for a, b in zip(i1, i2)])
-    z = ca.vertcat(x, *extra_vars)
+    z = ca.vertcat(decision, *extra_vars)
     p = ca.vertcat(*[ca.vec(e) for e in e_syms])
-    return {"layout": layout, "x": x, "z": z, "p": p, "f": f, "g": g, "r": r, "r_track": r_track,
+    return {"layout": layout, "x": x, "decision": decision, "z": z, "p": p, "f": f, "g": g, "r": r, "r_track": r_track,
             "elb": np.concatenate(extra_lb) if extra_lb else np.zeros(0),
             "eub": np.concatenate(extra_ub) if extra_ub else np.zeros(0), "n_total": n_total}
+
+
+def _bounds_affine(layout, data: CalibrationData):
+    """(lower, range) of the affine map decision -> parameter: (0, 1) per variable without
+    scaling, (lower, upper - lower) with ``variable_scaling="bounds"`` (ranges of 0 kept at 1)."""
+    n = len(layout)
+    if data.variable_scaling != "bounds":
+        return np.zeros(n), np.ones(n)
+    lo = np.array([e[2] for e in layout], dtype=float)
+    rng = np.array([e[3] - e[2] for e in layout], dtype=float)
+    return lo, np.where(rng > 0, rng, 1.0)
 
 
 def _parameter_values(data: CalibrationData, d) -> np.ndarray:
@@ -222,8 +243,14 @@ def _make_solver(ca, data):
     H = lam_f * (2.0 / b["n_total"]) * ca.mtimes(J.T, J)
     hess = ca.Function("nlp_hess_l", [z, p, lam_f, lam_g], [ca.triu(H)], ["x", "p", "lam_f", "lam_g"],
                        ["triu_hess_gamma_x_x"])
+    # "acceptable" termination: 10 consecutive iterations whose objective changes by < 1e-9 (the
+    # objective is a mean squared peak-normalized error, ~5e-3 on GC5-PS: 2e-7 relative) with the
+    # scaled NLP error < 1e-3. On GC5-PS the objective reaches its 8th digit after ~150 iterations
+    # while the dual infeasibility keeps oscillating around 1e-5 (a flat valley of nearly
+    # unidentifiable parameter combinations), so tol alone ran into max_iter.
     opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
-            "ipopt.max_iter": int(data.max_iterations), "ipopt.tol": float(data.tolerance)}
+            "ipopt.max_iter": int(data.max_iterations), "ipopt.tol": float(data.tolerance),
+            "ipopt.acceptable_tol": 1e-3, "ipopt.acceptable_obj_change_tol": 1e-9, "ipopt.acceptable_iter": 10}
     if data.hessian == "limited-memory":
         opts["ipopt.hessian_approximation"] = "limited-memory"
     else:
@@ -234,16 +261,17 @@ def _make_solver(ca, data):
 
 def _solve(built, data, d, x0_params):
     layout, solver, elb, eub = built["layout"], built["solver"], built["elb"], built["eub"]
-    lb = np.array([e[2] for e in layout])
-    ub = np.array([e[3] for e in layout])
-    z0 = np.concatenate([x0_params, np.full(elb.size, 0.05)])
+    shift, scale = _bounds_affine(layout, data)
+    lb = (np.array([e[2] for e in layout]) - shift) / scale
+    ub = (np.array([e[3] for e in layout]) - shift) / scale
+    z0 = np.concatenate([(np.asarray(x0_params, dtype=float) - shift) / scale, np.full(elb.size, 0.05)])
     pv = _parameter_values(data, d)
     t0 = time.perf_counter()
     sol = solver(x0=z0, p=pv, lbx=np.concatenate([lb, elb]), ubx=np.concatenate([ub, eub]), lbg=-np.inf, ubg=0.0)
     elapsed = time.perf_counter() - t0
     stats = solver.stats()
     zopt = np.asarray(sol["x"]).ravel()
-    return {"x": zopt[:len(layout)], "objective": float(sol["f"]), "status": stats["return_status"],
+    return {"x": shift + scale * zopt[:len(layout)], "objective": float(sol["f"]), "status": stats["return_status"],
             "success": bool(stats["success"]), "iterations": int(stats["iter_count"]),
             "delay": int(d) if np.ndim(d) == 0 else [int(x) for x in d],
             "seconds": elapsed, "extra": zopt[len(layout):], "p": pv}
@@ -296,7 +324,9 @@ def calibrate(data: CalibrationData) -> dict:
     -------
     dict
         ``parameters`` (name -> ndarray (n_muscles,)), ``delay`` (samples; the median of
-        ``muscle_delays`` in per-muscle mode), ``muscle_delays`` (n_muscles,), ``objective``,
+        ``muscle_delays`` in per-muscle mode), ``muscle_delays`` (n_muscles,), ``objective``
+        (with the regularization term), ``tracking_objective`` (mean squared peak-normalized
+        moment error alone),
         ``starts`` (one record per IPOPT run), ``free`` (names of the decision variables,
         ``"<param>[<muscle>]"``), ``at_lower``/``at_upper`` (bool per free variable),
         ``correlation`` (free x free, Gauss-Newton estimate), ``seconds``,
@@ -342,8 +372,12 @@ def calibrate(data: CalibrationData) -> dict:
     at_upper = x_best >= hi - tol
     # Gauss-Newton correlation of the free parameters (identifiability), at the optimum
     extra = best["extra"]
-    jac = ca.Function("residual_jacobian", [built["z"], built["p"]], [ca.jacobian(built["r_track"], built["x"])])
-    J = np.asarray(jac(np.concatenate([x_best, extra]), best["p"]))
+    jac = ca.Function("residual_jacobian", [built["z"], built["p"]], [ca.jacobian(built["r_track"], built["decision"])])
+    shift, scale = _bounds_affine(layout, data)
+    z_best = np.concatenate([(x_best - shift) / scale, extra])
+    J = np.asarray(jac(z_best, best["p"])) / scale[None, :]  # d r / d parameter
+    r_fun = ca.Function("tracking_residuals", [built["z"], built["p"]], [built["r_track"]])
+    tracking = float(np.sum(np.asarray(r_fun(z_best, best["p"])) ** 2) / built["n_total"])
     jtj = J.T @ J
     cov = np.linalg.pinv(jtj, rcond=1e-12)
     sd = np.sqrt(np.clip(np.diag(cov), 1e-300, None))
@@ -359,7 +393,7 @@ def calibrate(data: CalibrationData) -> dict:
     return {
         "parameters": params, "delay": int(np.round(np.median(best["delay"]))) if np.ndim(best["delay"]) else int(best["delay"]),
         "muscle_delays": np.broadcast_to(np.asarray(best["delay"], dtype=int), (n,)).copy(),
-        "objective": float(best["objective"]),
+        "objective": float(best["objective"]), "tracking_objective": tracking,
         "status": best["status"], "success": bool(best["success"]),
         "starts": [{k2: r[k2] for k2 in ("delay", "objective", "status", "success", "iterations", "seconds")}
                    for r in runs],

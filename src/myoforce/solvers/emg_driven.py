@@ -52,6 +52,13 @@ __all__ = ["EMGDrivenModel", "EMGDrivenParameters", "CalibrationReport", "EMGDri
            "moment_metrics", "PARAMETER_BOUNDS"]
 
 PARAMETER_NAMES = PER_MUSCLE + ACTIVATION
+
+#: Muscles usually recorded without surface EMG (deep, or sharing a site with a recorded muscle)
+#: -> the recorded synergist whose channel drives them (Rajagopal 2015 stems; side suffix added).
+#: Anatomical neighbours with the same action: semitendinosus next to semimembranosus (medial
+#: hamstrings), the biceps femoris short head under the long head, vastus intermedius deep between
+#: the medial and lateral vasti. Chosen by cross-validation on GC5-PS (docs/emg_driven.md).
+SYNERGISTS = {"semiten": "semimem", "bfsh": "bflh", "vasint": "vaslat"}
 _HIGH_CORRELATION = 0.9
 
 
@@ -218,7 +225,8 @@ class CalibrationReport:
     ----------
     trials : tuple of str
     objective : float
-        Final objective (mean over frames of the squared, peak-normalized moment error).
+        Final objective (mean over frames of the squared, peak-normalized moment error, plus the
+        regularization term if any).
     success : bool; status : str
     starts : list of dict
         One record per IPOPT run: delay, objective, status, iterations, seconds.
@@ -234,6 +242,10 @@ class CalibrationReport:
     seconds : float (the CasADi/IPOPT part); preparation_seconds : float
     metrics : dict trial -> coordinate -> metrics on the calibration trials
     time_alignment : dict trial -> description of the kinematics -> C3D time offset
+    tracking_objective : float
+        The moment-error part of ``objective`` alone (equal to it without regularization).
+    synergists : dict muscle -> muscle
+        Muscles without EMG of their own driven by the channel of the named synergist.
     """
 
     trials: tuple
@@ -251,6 +263,8 @@ class CalibrationReport:
     preparation_seconds: float
     metrics: dict
     time_alignment: dict
+    tracking_objective: float | None = None
+    synergists: dict = field(default_factory=dict)
 
     def as_dict(self) -> dict:
         return {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.__dict__.items()}
@@ -258,11 +272,14 @@ class CalibrationReport:
     def to_markdown(self) -> str:
         lines = ["## EMG-driven calibration", "",
                  f"- trials: {', '.join(self.trials)}",
-                 f"- objective {self.objective:.5g}, IPOPT status {self.status}, {len(self.starts)} runs, "
+                 f"- objective {self.objective:.5g} (moment error {self.tracking_objective or self.objective:.5g}), IPOPT status {self.status}, {len(self.starts)} runs, "
                  f"{self.seconds:.1f} s (preparation {self.preparation_seconds:.1f} s)",
                  f"- free parameters {self.n_free}, Jacobian rank {self.jacobian_rank}"]
         if self.excluded:
             lines.append(f"- excluded muscles: {self.excluded}")
+        if self.synergists:
+            lines.append("- driven by a synergist's channel: "
+                         + ", ".join(f"{t} <- {s}" for t, s in self.synergists.items()))
         if self.not_identifiable:
             lines.append(f"- not identifiable (span no calibrated coordinate): {', '.join(self.not_identifiable)}")
         lines.append(f"- parameters at a bound: {len(self.at_bounds)}")
@@ -362,6 +379,21 @@ class EMGDrivenModel:
     hybrid_weight : float, default 0.01
     bounds : mapping parameter -> (lower, upper, initial), optional
         Overrides of :data:`PARAMETER_BOUNDS`.
+    normalization : {"calibration_peak", "trial_peak"}, default "calibration_peak"
+        The envelope divisor ŝ = s / s_peak: the channel's peak over all calibration trials
+        (stored in ``params_.emg_peaks`` and reused in ``predict``), or each trial's own peak
+        (no reference across trials: c then absorbs the within-trial amplitude; docs/emg_driven.md).
+    synergists : "auto", None or mapping muscle -> muscle, default "auto"
+        Muscles without an EMG channel of their own driven by the channel of a recorded synergist,
+        each with its own calibrated parameters (c, B, length scales). ``"auto"``:
+        :data:`SYNERGISTS` (semiten <- semimem, bfsh <- bflh, vasint <- vaslat of ``side``) for the
+        muscles the model has, the mapping lacks and whose synergist is mapped; None: off; a
+        mapping names the pairs (model names, e.g. ``{"semiten_l": "semimem_l"}``).
+        Chosen by leave-one-trial-out cross-validation on GC5-PS (docs/emg_driven.md).
+    regularization : float or mapping parameter -> float, default 0
+        Weight w of a quadratic penalty ``w Σ ((x - x₀) / (upper - lower))²`` toward the initial
+        values x₀ of the bounds, added to the objective (the mean squared peak-normalized moment
+        error). A float applies to every calibrated parameter; a mapping to the named ones.
     """
 
     def __init__(self, model, *, mapping: Mapping[str, str] | None = None, side: str = "l",
@@ -372,7 +404,8 @@ class EMGDrivenModel:
                  flat_fraction: float = 0.02, saturation_fraction: float = 0.01,
                  exclude_channels: Sequence[str] = (), body_mass: float | None = None, hessian: str = "gauss-newton",
                  max_iterations: int = 300, hybrid_weight: float = 0.01,
-                 bounds: Mapping[str, tuple] | None = None):
+                 bounds: Mapping[str, tuple] | None = None, normalization: str = "calibration_peak",
+                 regularization: float | Mapping[str, float] = 0.0, synergists="auto"):
         self.model = model
         self.mapping = mapping
         self.side = side
@@ -393,6 +426,9 @@ class EMGDrivenModel:
         self.max_iterations = max_iterations
         self.hybrid_weight = hybrid_weight
         self.bounds = bounds
+        self.normalization = normalization
+        self.regularization = regularization
+        self.synergists = synergists
 
     # ------------------------------------------------------------------ validation
     def _check_options(self):
@@ -419,7 +455,36 @@ class EMGDrivenModel:
             if not (lo <= x0 <= hi):
                 raise ValueError(f"bounds[{k!r}]: initial value {x0} outside [{lo}, {hi}]")
             bounds[k] = (lo, hi, x0)
+        if self.normalization not in ("calibration_peak", "trial_peak"):
+            raise ValueError(f"normalization must be 'calibration_peak' or 'trial_peak', got {self.normalization!r}")
+        self._regularization_weights()
+        if isinstance(self.synergists, str) and self.synergists != "auto":
+            raise ValueError(f"synergists must be 'auto', None or a mapping muscle -> muscle, got {self.synergists!r}")
+        if not (self.synergists is None or isinstance(self.synergists, (str, Mapping))):
+            raise TypeError(f"synergists must be 'auto', None or a mapping muscle -> muscle, "
+                            f"got {type(self.synergists).__name__}")
         return bounds
+
+    def _regularization_weights(self) -> dict:
+        """Parameter -> weight of the quadratic penalty (ValueError for unknown names or bad weights)."""
+        r = self.regularization
+        if isinstance(r, Mapping):
+            unknown = sorted(set(r) - set(PARAMETER_BOUNDS))
+            if unknown:
+                raise ValueError(f"regularization: unknown parameter(s) {unknown} (known: {sorted(PARAMETER_BOUNDS)})")
+            weights = dict(r)
+        elif isinstance(r, (int, float, np.floating, np.integer)) and not isinstance(r, bool):
+            weights = {k: r for k in PARAMETER_BOUNDS}
+        else:
+            raise TypeError(f"regularization must be a number or a mapping parameter -> weight, got {type(r).__name__}")
+        out = {}
+        for k, w in weights.items():
+            w = float(w)
+            if not (w >= 0 and math.isfinite(w)):
+                raise ValueError(f"regularization weight of {k!r} must be finite and >= 0, got {w!r}")
+            if w > 0:
+                out[k] = w
+        return out
 
     def _model(self):
         """The OsimModel of ``self.model``, loaded once (fit, predict and the CLI's forward shank
@@ -446,7 +511,29 @@ class EMGDrivenModel:
             absent = [mu for mu in mapping if mu not in names]
             if absent:
                 raise ModelError(f"mapping names muscles that model {m.name!r} lacks: {absent}")
-        return {mu: ch for mu, ch in mapping.items() if ch not in set(self.exclude_channels)}
+        mapping = {mu: ch for mu, ch in mapping.items() if ch not in set(self.exclude_channels)}
+        for target, source in self._synergist_pairs(m).items():
+            if target not in mapping and source in mapping:
+                mapping[target] = mapping[source]
+        return mapping
+
+    def _synergist_pairs(self, m) -> dict:
+        """Target muscle -> recorded synergist (model names) from ``synergists``."""
+        s = self.synergists
+        if s is None:
+            return {}
+        names = set(m.muscle_names)
+        if isinstance(s, str):
+            if s != "auto":
+                raise ValueError(f"synergists must be 'auto', None or a mapping muscle -> muscle, got {s!r}")
+            pairs = {f"{t}_{self.side}": f"{src}_{self.side}" for t, src in SYNERGISTS.items()}
+            return {t: src for t, src in pairs.items() if t in names and src in names}
+        if not isinstance(s, Mapping):
+            raise TypeError(f"synergists must be 'auto', None or a mapping muscle -> muscle, got {type(s).__name__}")
+        absent = sorted(mu for pair in s.items() for mu in pair if mu not in names)
+        if absent:
+            raise ModelError(f"synergists names muscles that model {m.name!r} lacks: {absent}")
+        return dict(s)
 
     # ------------------------------------------------------------------ fit
     def fit(self, calibration_trials) -> "EMGDrivenModel":
@@ -512,6 +599,8 @@ class EMGDrivenModel:
         for mu, why in excluded.items():
             warnings.warn(f"EMG-driven: muscle {mu!r} excluded: {why}", DataQualityWarning, stacklevel=2)
         muscles = tuple(mu for mu in mapping if mu not in excluded)
+        synergists = {t: src for t, src in self._synergist_pairs(m).items()
+                      if t in muscles and src in mapping and mapping[t] == mapping[src]}
         if not muscles:
             raise ValueError(f"no usable EMG-driven muscle left (excluded: {excluded})")
         mus_channels = tuple(mapping[mu] for mu in muscles)
@@ -529,7 +618,9 @@ class EMGDrivenModel:
             unmeasured = tuple(mu for mu in prepared[0].muscles if (mu not in measured or mu in excluded)
                                and any(np.any(np.abs(p.moment_arms[:, idx_all[mu], :]) > 1e-6) for p in prepared))
         up = allp.subset(unmeasured) if unmeasured else None
-        arrays = [self._trial_arrays(p, muscles, mus_channels, peaks, unmeasured) for p in prepared]
+        arrays = [self._trial_arrays(p, muscles, mus_channels, self._peaks(p, mus_channels, peaks, self.normalization),
+                                     unmeasured)
+                  for p in prepared]
         data = CalibrationData(
             trials=tuple(arrays), muscles=muscles, coordinates=coords,
             max_isometric_force=mp.max_isometric_force, optimal_fiber_length=mp.optimal_fiber_length,
@@ -544,7 +635,8 @@ class EMGDrivenModel:
             unmeasured_tendon_slack_length=None if up is None else up.tendon_slack_length,
             unmeasured_pennation_angle_at_optimal=None if up is None else up.pennation_angle_at_optimal,
             unmeasured_max_contraction_velocity=None if up is None else up.max_contraction_velocity,
-            unmeasured_damping=float(bounds["damping"][2]), hybrid_weight=float(self.hybrid_weight))
+            unmeasured_damping=float(bounds["damping"][2]), hybrid_weight=float(self.hybrid_weight),
+            regularization=self._regularization_weights())
         prep_seconds = time.perf_counter() - t_prep
         result = _backends.call_with_casadi(calibrate, data)
         params = result["parameters"]
@@ -559,7 +651,8 @@ class EMGDrivenModel:
         options = {"envelope": self.envelope if isinstance(self.envelope, str) else repr(self.envelope),
                    "lowpass_hz": self.lowpass, "side": self.side, "hybrid": bool(self.hybrid),
                    "hybrid_weight": float(self.hybrid_weight), "activation_parameters": self.activation_parameters,
-                   "delay_mode": self.delay_mode,
+                   "delay_mode": self.delay_mode, "normalization": self.normalization, "synergists": synergists,
+                   "regularization": self._regularization_weights(),
                    "flat_fraction": self.flat_fraction, "saturation_fraction": self.saturation_fraction,
                    "model": str(getattr(m, "path", "")), "body_mass": float(self.body_mass or m.mass),
                    "filter_rate_hz": _frame_rate(prepared[0]),
@@ -600,8 +693,22 @@ class EMGDrivenModel:
             excluded=excluded, not_identifiable=tuple(mu for mu, s in zip(muscles, span) if not s),
             jacobian_rank=result["jacobian_rank"], n_free=len(names), seconds=float(result["seconds"]),
             preparation_seconds=prep_seconds, metrics=metrics,
-            time_alignment={p.name: f"{p.time_offset:+.5f} s ({p.time_offset_source})" for p in prepared})
+            time_alignment={p.name: f"{p.time_offset:+.5f} s ({p.time_offset_source})" for p in prepared},
+            tracking_objective=float(result["tracking_objective"]), synergists=synergists)
         return self
+
+    @staticmethod
+    def _peaks(p: PreparedTrial, channels, calibration_peaks: Mapping[str, float], normalization: str) -> dict:
+        """The envelope divisor of each channel for trial ``p`` (V): the calibration peaks, or
+        (``"trial_peak"``) the trial's own envelope peaks."""
+        if normalization != "trial_peak":
+            return dict(calibration_peaks)
+        out = {ch: float(np.max(p.envelopes.channel(ch))) for ch in set(channels)}
+        zero = sorted(ch for ch, v in out.items() if not v > 0)
+        if zero:
+            raise ChannelError(f"trial {p.name}: EMG envelope of channel(s) {zero} is zero throughout; "
+                               "normalization='trial_peak' cannot divide by its peak")
+        return out
 
     @staticmethod
     def _trial_arrays(p: PreparedTrial, muscles, channels, peaks, unmeasured) -> TrialArrays:
@@ -631,7 +738,9 @@ class EMGDrivenModel:
                    side=o.get("side", "l"), coordinates=params.coordinates, hybrid=bool(o.get("hybrid", False)),
                    envelope=o.get("envelope", "hp30_lp6_o4"), lowpass=o.get("lowpass_hz", 6.0),
                    flat_fraction=o.get("flat_fraction", 0.02), saturation_fraction=o.get("saturation_fraction", 0.01),
-                   body_mass=o.get("body_mass"), hybrid_weight=o.get("hybrid_weight", 0.01))
+                   body_mass=o.get("body_mass"), hybrid_weight=o.get("hybrid_weight", 0.01),
+                   normalization=o.get("normalization", "calibration_peak"),
+                   regularization=o.get("regularization", 0.0))
         self.params_ = params
         return self
 
@@ -682,7 +791,8 @@ class EMGDrivenModel:
         if expected and abs(rate - expected) > 1e-3 * expected:
             raise ValueError(f"trial {p.name}: kinematics at {rate:g} Hz but the neural filter was calibrated on "
                              f"a {expected:g} Hz grid (resample the kinematics)")
-        emg = np.column_stack([p.envelopes.channel(ch) / P.emg_peaks[ch] for ch in P.channels])
+        peaks = self._peaks(p, P.channels, P.emg_peaks, P.options.get("normalization", "calibration_peak"))
+        emg = np.column_stack([p.envelopes.channel(ch) / peaks[ch] for ch in P.channels])
         fi, fw = p.frame_positions()
         e, n_warm = filter_input(emg, fi, fw, P.muscle_delay_samples)
         u = neural_numpy(e * P.coefficient, P.gamma1, P.gamma2, 0)[n_warm:]

@@ -1,0 +1,134 @@
+"""EMG-driven model options on synthetic data, NumPy side only (no calibration):
+``normalization="trial_peak"`` and the validation of ``regularization`` / ``normalization``.
+
+Oracles: invariances derived by hand (dividing the envelope by the trial's own peak makes the
+model blind to a constant gain of that trial's EMG) and the prediction chain evaluated with the
+calibration-peak divisor set to the trial's own peaks (the same numbers by construction).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from myoforce.data.timeseries import TimeSeries
+from myoforce.errors import ChannelError, ModelError
+from myoforce.solvers._emg_driven_prepare import PreparedTrial
+from myoforce.solvers.emg_driven import EMGDrivenModel, EMGDrivenParameters
+
+CHANNELS = ("ch0", "ch1")
+MUSCLES = ("m0_l", "m1_l")
+
+
+def _trial(gain=1.0) -> PreparedTrial:
+    rate, n = 1000.0, 1200
+    t = np.arange(n) / rate
+    env = np.column_stack([0.2 + 0.15 * np.sin(2 * np.pi * 1.1 * t) ** 2, 0.1 + 0.3 * np.cos(2 * np.pi * 0.7 * t) ** 2])
+    env = gain * env
+    frame_time = t[100:1100:10]  # 100 Hz frames inside the EMG
+    nf = frame_time.size
+    lengths = np.column_stack([0.39 + 0.02 * np.sin(2 * np.pi * frame_time), 0.36 - 0.015 * np.sin(2 * np.pi * frame_time)])
+    velocities = np.gradient(lengths, frame_time, axis=0)
+    arms = np.zeros((nf, 2, 1))
+    arms[:, :, 0] = [-0.04, 0.03]
+    return PreparedTrial(
+        name="synthetic", emg_time=t, emg_rate=rate, raw_emg=TimeSeries(t, env, CHANNELS, "V"),
+        envelopes=TimeSeries(t, env, CHANNELS, "V"), quality={c: "ok" for c in CHANNELS}, frame_time=frame_time,
+        time_offset=0.0, time_offset_source="given", muscles=MUSCLES, lengths=lengths, velocities=velocities,
+        moment_arms=arms, coordinates=("knee_angle_l",), id_moments=np.sin(frame_time)[:, None], kinematics=None,
+        files=None)
+
+
+def _params(normalization: str, peaks) -> EMGDrivenParameters:
+    two = lambda v: np.array([v, v], dtype=float)  # noqa: E731
+    return EMGDrivenParameters(
+        muscles=MUSCLES, channels=CHANNELS, coefficient=np.array([0.6, 0.4]), damping=two(0.1),
+        optimal_fiber_length_scale=two(1.0), tendon_slack_length_scale=two(1.0), gamma1=two(-0.6), gamma2=two(-0.3),
+        shape_factor=two(-1.0), optimal_length_factor=two(0.15), delay_samples=20, emg_rate=1000.0,
+        emg_peaks=dict(zip(CHANNELS, peaks)), max_isometric_force=np.array([3000.0, 1500.0]),
+        optimal_fiber_length=np.array([0.09, 0.11]), tendon_slack_length=np.array([0.30, 0.25]),
+        pennation_angle_at_optimal=np.array([0.05, 0.2]), max_contraction_velocity=two(10.0),
+        coordinates=("knee_angle_l",), identifiable=np.ones(2, bool),
+        options={"normalization": normalization, "filter_rate_hz": 100.0, "body_mass": 75.0})
+
+
+def _moment(normalization, trial, peaks=(1.0, 1.0)):
+    model = EMGDrivenModel.from_parameters(_params(normalization, peaks), model="unused.osim")
+    return model.predict(trial).model_moment("knee_angle_l")
+
+
+def test_trial_peak_prediction_ignores_a_constant_emg_gain():
+    """ŝ = s / max(s): a trial recorded with 3x the electrode gain gives the same moments."""
+    base, loud = _trial(1.0), _trial(3.0)
+    np.testing.assert_allclose(_moment("trial_peak", loud), _moment("trial_peak", base), rtol=1e-12)
+    # with the calibration peak as the divisor the gain reaches the activations (3x the excitation)
+    assert np.max(np.abs(_moment("calibration_peak", loud) - _moment("calibration_peak", base))) > 1.0
+
+
+def test_trial_peak_equals_calibration_peak_set_to_the_trial_peaks():
+    tr = _trial(1.0)
+    own = tuple(float(np.max(tr.envelopes.channel(c))) for c in CHANNELS)
+    np.testing.assert_allclose(_moment("trial_peak", tr), _moment("calibration_peak", tr, peaks=own), rtol=1e-12)
+
+
+def test_trial_peak_refuses_an_all_zero_envelope():
+    tr = _trial(1.0)
+    zero = tr.envelopes.values.copy()
+    zero[:, 1] = 0.0
+    tr = dataclasses.replace(tr, envelopes=tr.envelopes.with_values(zero))
+    with pytest.raises(ChannelError, match="ch1"):
+        _moment("trial_peak", tr)
+
+
+@pytest.mark.parametrize("kw, err, match", [
+    ({"normalization": "mvc"}, ValueError, "normalization"),
+    ({"regularization": -1.0}, ValueError, "regularization"),
+    ({"regularization": {"not_a_parameter": 1.0}}, ValueError, "not_a_parameter"),
+    ({"regularization": {"damping": float("nan")}}, ValueError, "damping"),
+    ({"regularization": "strong"}, TypeError, "regularization"),
+])
+def test_option_validation(kw, err, match):
+    with pytest.raises(err, match=match):
+        EMGDrivenModel("unused.osim", **kw)._check_options()
+
+
+class _StubModel:
+    """What the mapping resolution reads from a model: its muscle names and name."""
+
+    name = "stub"
+    muscle_names = ("semimem_l", "semiten_l", "bflh_l", "bfsh_l", "vaslat_l", "vasint_l", "vasmed_l", "semiten_r")
+
+
+RECORDED = {"semimem_l": "semimem", "bflh_l": "bifeml", "vaslat_l": "vaslat", "vasmed_l": "vasmed"}
+
+
+def test_auto_synergists_drive_unrecorded_muscles_from_the_neighbour_channel():
+    got = EMGDrivenModel("unused.osim", mapping=RECORDED)._resolve_mapping(_StubModel(), ())
+    assert got == dict(RECORDED, semiten_l="semimem", bfsh_l="bifeml", vasint_l="vaslat")
+    # a muscle with its own channel keeps it; a synergist without EMG gives nothing
+    own = EMGDrivenModel("unused.osim", mapping={"semiten_l": "semimem", "vasint_l": "vasmed", "bflh_l": "bifeml"})
+    assert own._resolve_mapping(_StubModel(), ()) == {"semiten_l": "semimem", "vasint_l": "vasmed", "bflh_l": "bifeml",
+                                                      "bfsh_l": "bifeml"}
+    # an excluded channel removes the recorded muscle and its synergist
+    ex = EMGDrivenModel("unused.osim", mapping=RECORDED, exclude_channels=["semimem"])
+    assert "semimem_l" not in ex._resolve_mapping(_StubModel(), ()) and "semiten_l" not in ex._resolve_mapping(_StubModel(), ())
+
+
+def test_synergists_off_or_explicit():
+    assert EMGDrivenModel("unused.osim", mapping=RECORDED, synergists=None)._resolve_mapping(_StubModel(), ()) == RECORDED
+    explicit = EMGDrivenModel("unused.osim", mapping=RECORDED, synergists={"vasint_l": "vasmed_l"})
+    assert explicit._resolve_mapping(_StubModel(), ()) == dict(RECORDED, vasint_l="vasmed")
+    right = EMGDrivenModel("unused.osim", mapping=RECORDED, side="r")  # the table follows side: semimem_r is absent
+    assert right._resolve_mapping(_StubModel(), ()) == RECORDED
+
+
+def test_synergists_validation():
+    with pytest.raises(ModelError, match="not_a_muscle"):
+        EMGDrivenModel("unused.osim", mapping=RECORDED, synergists={"not_a_muscle": "vasmed_l"})._resolve_mapping(
+            _StubModel(), ())
+    with pytest.raises(ValueError, match="synergists"):
+        EMGDrivenModel("unused.osim", synergists="nearest")._check_options()
+    with pytest.raises(TypeError, match="synergists"):
+        EMGDrivenModel("unused.osim", synergists=3)._check_options()
