@@ -392,6 +392,9 @@ class OpenSimStaticOptimization(_Solver):
     def muscle_strength(self, prep: PreparedProblem):
         o = self._options
         if not o["use_muscle_physiology"]:
+            if all(c in _SUPPORTED_CLASSES for c in prep.muscles.muscle_class):
+                # strength F_max; the passive force (include_passive) from each muscle's own curves
+                return rigid_tendon_forces(prep.muscles, prep.lengths, prep.velocities, use_muscle_physiology=False)
             return thelen_rigid_tendon_forces(prep.muscles, prep.lengths, prep.velocities,
                                               use_muscle_physiology=False)
         try:
