@@ -63,8 +63,8 @@ from .static_optimization import (
     solve_box_qp,
 )
 
-__all__ = ["OpenSimStaticOptimization", "thelen_rigid_tendon_forces", "millard_rigid_tendon_forces",
-           "OPENSIM_THELEN_DEFAULTS", "OPENSIM_MILLARD_DEFAULTS"]
+__all__ = ["OpenSimStaticOptimization", "rigid_tendon_forces", "thelen_rigid_tendon_forces",
+           "millard_rigid_tendon_forces", "OPENSIM_THELEN_DEFAULTS", "OPENSIM_MILLARD_DEFAULTS"]
 
 #: OpenSim 4.6 Thelen2003Muscle property defaults used when MuscleParameters.extras lacks them.
 OPENSIM_THELEN_DEFAULTS = {
