@@ -20,6 +20,13 @@ from .curves_degroote2016 import (
     FiberForceVelocityDeGroote2016,
     TendonForceLengthDeGroote2016,
 )
+from .curves_millard2012 import (
+    FiberForceLengthActiveMillard2012,
+    FiberForceLengthPassiveMillard2012,
+    FiberForceVelocityInverseMillard2012,
+    FiberForceVelocityMillard2012,
+    TendonForceLengthMillard2012,
+)
 from .curves_thelen2003 import (
     FiberForceLengthActiveThelen2003,
     FiberForceLengthPassiveThelen2003,
@@ -57,6 +64,8 @@ __all__ = [
     "SHAPE_FACTOR_RANGE",
     "FiberForceLengthActiveDeGroote2016", "FiberForceLengthPassiveDeGroote2016",
     "FiberForceVelocityDeGroote2016", "TendonForceLengthDeGroote2016",
+    "FiberForceLengthActiveMillard2012", "FiberForceLengthPassiveMillard2012", "FiberForceVelocityMillard2012",
+    "FiberForceVelocityInverseMillard2012", "TendonForceLengthMillard2012",
     "FiberForceLengthActiveThelen2003", "FiberForceLengthPassiveThelen2003",
     "FiberForceVelocityThelen2003", "TendonForceLengthThelen2003",
     "FiberKinematics", "minimum_fiber_length", "parameter_arrays", "rigid_tendon_fiber_kinematics",
