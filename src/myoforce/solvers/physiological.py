@@ -295,6 +295,15 @@ class PhysiologicalPHY1(PhysiologicalPHY2):
         if not 0 < amin < 1:
             raise ValueError(f"min_activation must be in (0, 1), got {amin!r}")
         ta, td = self._tau(prep.muscles)
+        other = sorted({c for c in prep.muscles.muscle_class if c not in ("Thelen2003Muscle", "")})
+        if other:
+            import warnings
+
+            from ..errors import DataQualityWarning
+
+            warnings.warn(f"phy1: the elastic-tendon dynamics use Thelen 2003 curves for every muscle; the model's "
+                          f"{', '.join(other)} muscles get Thelen curves with their own parameters (phy2/phy3 "
+                          "use each class's own curves)", DataQualityWarning, stacklevel=2)
         curves = _thelen_curves(prep.muscles)
         par = parameter_arrays(prep.muscles)
         fmax = prep.muscles.max_isometric_force

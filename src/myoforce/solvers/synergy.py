@@ -5,7 +5,8 @@ cubic B-spline with ``n_nodes = round((n_frames - 1) / 5) + 1`` control nodes ov
 synergy vectors ``W`` (n_s x n_muscles) with non-negative weights summing to 1 per synergy
 (W = V / rowsum(V) with V >= 0, so the constraint holds exactly). Muscle forces use the
 OpenSim-equivalent rigid-tendon strength ``F = a F_max f_L f_V cos(phi)``
-(:func:`~myoforce.solvers.static_optimization_opensim.thelen_rigid_tendon_forces`).
+(:func:`~myoforce.solvers.static_optimization_opensim.rigid_tendon_forces`: Thelen 2003 or Millard 2012
+per muscle class).
 
 Cost (our reading of eq 15 of the fair-comparison paper, see docs/solvers.md):
 
@@ -49,7 +50,7 @@ from . import _qp
 from .problem import MuscleProblem
 from .solution import STATUS_INFEASIBLE, STATUS_OPTIMAL
 from .static_optimization import _check_problem, _Solver, actuator_bounds, assemble_solution, build_system
-from .static_optimization_opensim import thelen_rigid_tendon_forces
+from .static_optimization_opensim import rigid_tendon_forces
 
 __all__ = ["SynergyOptimization", "bspline_basis", "default_n_nodes"]
 
@@ -130,7 +131,7 @@ class SynergyOptimization(_Solver):
         n_nodes = self._validate(n_f)
         n_s = int(o["n_synergies"])
         beta = float(o["beta"])
-        active, _ = thelen_rigid_tendon_forces(prep.muscles, prep.lengths, prep.velocities)
+        active, _ = rigid_tendon_forces(prep.muscles, prep.lengths, prep.velocities)  # per muscle class
         strength = np.maximum(active, 0.0)
         A, b = build_system(prep, strength)          # (f, c, m + a)
         G_all = A[:, :, :n_m]
