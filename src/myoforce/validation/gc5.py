@@ -3,9 +3,11 @@
 The library part of ``validation/gc5_knee_contact.py`` (the command-line script) and
 ``tests/validation/test_gc5_knee_contact.py``: ``from myoforce.validation import gc5``.
 Everything here composes public myoforce functions; the only extra step is OpenSim's own
-StaticOptimization (AnalyzeTool), run for ``so-opensim`` because the GC5 model's muscles are
-Millard2012EquilibriumMuscle, which myoforce's ``so-opensim`` reproduction does not cover with
-muscle physiology (it implements Thelen2003Muscle curves only, docs/solvers.md).
+StaticOptimization (AnalyzeTool), run for ``so-opensim`` (the reference tool's own answer; since
+myoforce's ``so-opensim`` covers Millard2012EquilibriumMuscle it can be solved in-process too, see
+docs/solvers.md). OpenSim is given a copy of the IK file with the patella coordinates in radians:
+the dataset writes the coupled coordinates ``knee_angle_*_beta`` in degrees like the rotational
+ones, and OpenSim converts only rotational coordinates, which put the patella 57x too far.
 
 Pipeline per trial (all choices are stated in docs/validation.md):
 
@@ -38,7 +40,7 @@ import numpy as np
 __all__ = [
     "DATASET", "TRIALS", "BODY_WEIGHT", "LOWPASS", "KNEE", "MYOFORCE_METHODS", "N_SAMPLES", "KNEE_GROUPS",
     "PreparedTrial", "default_cache", "trial_paths", "model_actuators", "gait_cycle", "prepare_trial",
-    "solve_myoforce", "reserve_info", "opensim_static_optimization", "read_opensim_forces", "knee_contact",
+    "solve_myoforce", "reserve_info", "opensim_static_optimization", "coupled_in_radians", "read_opensim_forces", "knee_contact",
     "opensim_kinematics", "compare", "dump_json", "contributions",
 ]
 
@@ -234,19 +236,20 @@ def opensim_static_optimization(model, data: Path, trial: str, folder: Path, *, 
     osim = import_opensim()
     paths = trial_paths(data, trial)
     folder = Path(folder)
-    key = _digest(Path(model.path), paths["ik"], paths["grf"], extra=f"opensim-so-v1 lowpass={lowpass}")
+    key = _digest(Path(model.path), paths["ik"], paths["grf"], extra=f"opensim-so-v2 lowpass={lowpass}")
     out = folder / f"{Path(model.path).stem}_{trial}_{key}_opensim_so"
     force = out / "gc5_so_SO_force.sto"
     if force.is_file():
         return force, None
     out.mkdir(parents=True, exist_ok=True)
+    ik = coupled_in_radians(paths["ik"], model, out / "ik_coupled_in_radians.mot")
     kin = read_kinematics(paths["ik"], model, lowpass=lowpass)
     loads = prepare_external_loads(model, kin.coordinates, paths["grf"], None, out, lowpass=lowpass,
                                    threshold=20.0, assignment=None, lab_to_opensim="auto")
     tool = osim.AnalyzeTool()
     tool.setName("gc5_so")
     tool.setModelFilename(str(Path(model.path).resolve()))
-    tool.setCoordinatesFileName(str(paths["ik"].resolve()))
+    tool.setCoordinatesFileName(str(ik.resolve()))
     tool.setLowpassCutoffFrequency(float(lowpass))
     tool.setExternalLoadsFileName(str(loads.xml))
     tool.setResultsDir(str(out))
@@ -269,6 +272,39 @@ def opensim_static_optimization(model, data: Path, trial: str, folder: Path, *, 
     with _quiet_opensim(osim):
         osim.AnalyzeTool(str(setup), True).run()
     return force, _time.perf_counter() - t0
+
+
+def coupled_in_radians(ik: Path, model, out: Path) -> Path:
+    """A copy of an ``inDegrees=yes`` coordinates file whose coupled angles are in radians.
+
+    OpenSim's tools convert only coordinates of motion type Rotational from degrees; a coupled
+    angle (the GC5 patella ``knee_angle_*_beta``) written in degrees would be read as radians.
+    Other columns are copied as text. A file in radians is returned unchanged (its own path).
+    """
+    lines = Path(ik).read_text().splitlines()
+    end = next(i for i, x in enumerate(lines) if x.strip().lower() == "endheader")
+    if not any(x.strip().lower() == "indegrees=yes" for x in lines[:end]):
+        return Path(ik)
+    cols = lines[end + 1].split("\t")
+    # OpenSim's own motion type decides its conversion; among its "coupled" coordinates, those
+    # that turn a body (not only translate one, like gait2392's pelvis_tx) are angles
+    cs = model.opensim_model.getCoordinateSet()
+    coupled = {c.name for c in model.coordinates
+               if int(cs.get(c.name).getMotionType()) == 3 and c.motion_type != "translational"}
+    idx = [j for j, c in enumerate(cols) if c in coupled]
+    rows = []
+    for line in lines[end + 2:]:
+        if not line.strip():
+            continue
+        v = line.split("\t") if "\t" in line else line.split()
+        for j in idx:
+            v[j] = repr(float(np.radians(float(v[j]))))
+        rows.append("\t".join(v))
+    from myoforce.io._atomic import atomic_write
+
+    with atomic_write(out) as fh:
+        fh.write("\n".join(lines[:end + 2] + rows) + "\n")
+    return Path(out)
 
 
 def read_opensim_forces(force_file: Path, ik: Path):
