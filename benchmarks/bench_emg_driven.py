@@ -11,6 +11,11 @@ predicts ss9, ss11. Prints, separately:
   time the acceptance criterion bounds; and the time of each IPOPT run;
 * the held-out knee flexion moment metrics.
 The machine load is printed too (the 2 cores are shared).
+
+``--cv [NAME ...]`` instead runs the model selection of docs/emg_driven.md: leave-one-trial-out
+cross-validation within ss1, ss3, ss8 (calibrate on two, predict the third; ss9 and ss11 are not
+read) for the named candidates (default: all of CANDIDATES, 3 calibrations each) and prints the
+knee nRMSE per fold and its mean.
 """
 
 from __future__ import annotations
@@ -26,15 +31,72 @@ HERE = Path(__file__).resolve().parent
 DATA = Path(os.environ.get("MYOFORCE_SHARED_DATA", HERE.parents[1] / "shared" / "data")) / "knee-grand-challenge-GC5-PS"
 
 
+CALIBRATION = ("ss1", "ss3", "ss8")
+ALL_COORDINATES = ("knee_angle_l", "ankle_angle_l", "hip_flexion_l")
+#: candidate -> EMGDrivenModel options (``coordinates`` among ALL_COORDINATES); docs/emg_driven.md
+CANDIDATES = {
+    "previous_default": {"synergists": None},
+    "knee_ankle": {"synergists": None, "coordinates": ["knee_angle_l", "ankle_angle_l"]},
+    "knee_hip": {"synergists": None, "coordinates": ["knee_angle_l", "hip_flexion_l"]},
+    "knee_ankle_hip": {"synergists": None, "coordinates": list(ALL_COORDINATES)},
+    "trial_peak": {"synergists": None, "normalization": "trial_peak"},
+    "regularization_1e-5": {"synergists": None, "regularization": 1e-5},
+    "regularization_1e-4": {"synergists": None, "regularization": 1e-4},
+    "regularization_1e-3": {"synergists": None, "regularization": 1e-3},
+    "synergists": {},
+}
+
+
+def cross_validate(names) -> None:
+    import dataclasses
+
+    import numpy as np
+
+    from myoforce.model.osim import as_model
+    from myoforce.solvers._emg_driven_prepare import prepare_trial, trial_files
+    from myoforce.solvers.emg_driven import EMGDrivenModel
+
+    unknown = [n for n in names if n not in CANDIDATES]
+    if unknown:
+        raise SystemExit(f"unknown candidate(s) {unknown}; known: {list(CANDIDATES)}")
+    model = as_model(DATA / "model" / "GC5.osim")
+    muscles = [mu for mu in model.muscle_names if mu.endswith("_l")]
+    channels = ["gracilis", "semimem", "bifeml", "vasmed", "vaslat", "rf", "medgas", "latgas", "tfl", "tibant",
+                "peronl", "soleus", "addmag", "gmax", "gmed", "sartorius"]  # PROVENANCE.md
+    prepared = {s: prepare_trial(model, trial_files(DATA / f"PS_ngait_og_{s}.c3d"), coordinates=ALL_COORDINATES,
+                                 muscles=muscles, channels=channels) for s in CALIBRATION}
+
+    def restrict(p, coords):
+        k = [ALL_COORDINATES.index(c) for c in coords]
+        return dataclasses.replace(p, moment_arms=p.moment_arms[:, :, k], id_moments=p.id_moments[:, k],
+                                   coordinates=tuple(coords))
+
+    print("candidate | " + " | ".join(f"predict {s}" for s in CALIBRATION) + " | mean knee nRMSE (%)")
+    for name in names:
+        kw = dict(CANDIDATES[name])
+        coords = kw.pop("coordinates", ["knee_angle_l"])
+        scores = []
+        for test in CALIBRATION:
+            fit = EMGDrivenModel(model, coordinates=coords, **kw).fit(
+                [restrict(prepared[s], coords) for s in CALIBRATION if s != test])
+            scores.append(fit.predict(restrict(prepared[test], coords)).metrics["knee_angle_l"]["nRMSE_percent_of_peak"])
+        print(f"{name} | " + " | ".join(f"{v:.1f}" for v in scores) + f" | {np.mean(scores):.2f}", flush=True)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--runs", type=int, default=1, help="calibrations to time (preparation reused)")
     parser.add_argument("--hybrid", action="store_true", help="hybrid mode (static optimization for muscles without EMG)")
+    parser.add_argument("--cv", nargs="*", default=None, metavar="NAME",
+                        help=f"cross-validation within ss1/ss3/ss8 of candidates {list(CANDIDATES)} (default all)")
     parser.add_argument("--no-synergists", action="store_true",
                         help="leave out the knee muscles without EMG (semiten, bfsh, vasint) instead of driving them "
                              "by their synergist's channel (the default before the cross-validation)")
     args = parser.parse_args()
     warnings.simplefilter("ignore")
+    if args.cv is not None:
+        cross_validate(args.cv or list(CANDIDATES))
+        return
     from myoforce.solvers.emg_driven import EMGDrivenModel
 
     trials = [DATA / f"PS_ngait_og_{s}.c3d" for s in ("ss1", "ss3", "ss8")]
