@@ -272,7 +272,9 @@ class CalibrationReport:
     def to_markdown(self) -> str:
         lines = ["## EMG-driven calibration", "",
                  f"- trials: {', '.join(self.trials)}",
-                 f"- objective {self.objective:.5g} (moment error {self.tracking_objective or self.objective:.5g}), IPOPT status {self.status}, {len(self.starts)} runs, "
+                 f"- objective {self.objective:.5g} (moment error "
+                 f"{self.objective if self.tracking_objective is None else self.tracking_objective:.5g}), "
+                 f"IPOPT status {self.status}, {len(self.starts)} runs, "
                  f"{self.seconds:.1f} s (preparation {self.preparation_seconds:.1f} s)",
                  f"- free parameters {self.n_free}, Jacobian rank {self.jacobian_rank}"]
         if self.excluded:
