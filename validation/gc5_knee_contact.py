@@ -79,7 +79,10 @@ def main(argv=None) -> int:
                 if method == "so-opensim":
                     force_file, seconds = _gc5.opensim_static_optimization(model, data, trial, args.cache, lowpass=lp)
                     forces = _gc5.read_opensim_forces(force_file, _gc5.trial_paths(data, trial)["ik"])
-                    kin = _gc5.opensim_kinematics(model, _gc5.trial_paths(data, trial)["ik"], forces.time, lowpass=lp)
+                    # the coordinates OpenSim's SO ran on: the IK copy with the patella angles in radians
+                    ik_os = _gc5.coupled_in_radians(_gc5.trial_paths(data, trial)["ik"], model,
+                                                    force_file.parent / "ik_coupled_in_radians.mot")
+                    kin = _gc5.opensim_kinematics(model, ik_os, forces.time, lowpass=lp)
                     info = {"solver": "OpenSim 4.6 AnalyzeTool StaticOptimization", "forces_file": str(force_file),
                             "opensim_seconds": seconds}
                     info.update(_gc5.reserve_info(forces, prep))
