@@ -233,9 +233,14 @@ def solve_files(model, kinematics, moments, method, *, exponent=None, actuators=
 
     from ..data import JointMoments
     from ..io.sto import read_sto
+    import re
+    import warnings
+
+    from ..errors import DataQualityWarning
     from ..model.geometry import geometry_of_loaded_model
+    from ..model.id import independent_generalized_forces
     from ..model.muscle_parameters import load_model_copy, muscle_parameters_of_loaded_model
-    from ..solvers import MuscleProblem, make_solver, read_actuators_xml
+    from ..solvers import MuscleProblem, make_solver, model_coordinate_actuators, read_actuators_xml
 
     steps = ["load", "geometry", "solve", "write"]
     bar = None
@@ -274,18 +279,34 @@ def solve_files(model, kinematics, moments, method, *, exponent=None, actuators=
             f"moments span {times[0]:.4g}-{times[-1]:.4g} s, beyond the kinematics {kin_times[0]:.4g}-{kin_times[-1]:.4g} s"
         )
     kin = opensim_tool_kinematics(m, kinematics, times, lowpass=lowpass)
+    # locked coordinates dropped, coupled ones (a patella) folded onto their independent coordinate
+    mom_ts, reduced = independent_generalized_forces(m, state, mom_ts, kin.coordinates)
+    if reduced["locked"] or reduced["folded"]:
+        warnings.warn(
+            f"{moments}: generalized forces of locked coordinates {reduced['locked']} not solved for (the lock "
+            f"carries them); of coupled coordinates {list(reduced['folded'])} added to their independent "
+            f"coordinates {sorted(set(reduced['folded'].values()))} through the coupler",
+            DataQualityWarning, stacklevel=2)
+    base = _floating_base(m)
     params = muscle_parameters_of_loaded_model(m, label)
-    acts = read_actuators_xml(actuators) if actuators else ()
+    # the model's own CoordinateActuators (OpenSim's SO uses its model force set), then the file's;
+    # a file actuator named like a model one replaces it
+    extra = read_actuators_xml(actuators) if actuators else ()
+    acts = tuple(a for a in model_coordinate_actuators(m, base) if a.name not in {e.name for e in extra}) + extra
     emg_ts = read_sto(emg) if emg else None
     timing["load"] = _time.perf_counter() - t0
     tick("geometry")
     t1 = _time.perf_counter()
-    geo = geometry_of_loaded_model(m, state, kin, label=label)
+    # a column for every loaded model coordinate besides the floating base, spanned by a muscle
+    # or not: one no muscle crosses (a lumbar joint) is then reported as such by the solver
+    names = {m.getCoordinateSet().get(i).getName() for i in range(m.getCoordinateSet().getSize())}
+    columns = [c for c in (re.sub(r"_(moment|force)$", "", x) for x in mom_ts.labels)
+               if c in names and c not in base]
+    geo = geometry_of_loaded_model(m, state, kin, label=label, coordinates=columns)
     timing["geometry"] = _time.perf_counter() - t1
     tick("solve")
     problem = MuscleProblem(joint_moments=JointMoments(mom_ts), geometry=geo, muscles=params,
-                            kinematics=kin, actuators=acts, emg=emg_ts,
-                            floating_base=_floating_base(m))
+                            kinematics=kin, actuators=acts, emg=emg_ts, floating_base=base)
     options = {} if exponent is None else {"exponent": exponent}
     t2 = _time.perf_counter()
     solution = make_solver(method, **options).solve(problem)

@@ -295,16 +295,17 @@ def _compute(model, kin, muscles, coordinates, missing, window) -> Musculotendon
 
 
 def geometry_of_loaded_model(m, state, kinematics: Kinematics, *, label: str = "model",
-                             flag_window: float = np.deg2rad(1.0)) -> MusculotendonGeometry:
+                             flag_window: float = np.deg2rad(1.0), coordinates=None) -> MusculotendonGeometry:
     """:func:`musculotendon_geometry` of an initialized model the caller owns (no copy, no cache).
 
     For pipelines that have already loaded a private copy (``load_model_copy``): the model is
     not modified, but ``state`` is (its coordinates and speeds are overwritten). Every muscle,
-    default columns, missing coordinates an error.
+    missing coordinates an error; ``coordinates`` as in :func:`musculotendon_geometry` (default:
+    the coordinates some muscle spans).
     """
     if not isinstance(kinematics, Kinematics):
         raise TypeError(f"kinematics must be a myoforce.data.Kinematics, got {type(kinematics).__name__}")
-    return _compute_loaded(m, state, label, kinematics, None, None, "error", float(flag_window))
+    return _compute_loaded(m, state, label, kinematics, None, coordinates, "error", float(flag_window))
 
 
 def _velocity_groups(topo: ModelTopology, ks, spanning) -> list[list[int]]:
@@ -336,7 +337,42 @@ def _velocity_groups(topo: ModelTopology, ks, spanning) -> list[list[int]]:
     return groups
 
 
-def _compute_loaded(m, state, label, kin, muscles, coordinates, missing, window) -> MusculotendonGeometry:
+def _force_groups(topo: ModelTopology, rows) -> list[list[int]]:
+    """Muscles whose unit-tension generalized forces one Jacobian-transpose product can give together.
+
+    A path's generalized forces are zero (to rounding) about every coordinate it does not span, so
+    the forces of muscles that span pairwise disjoint sets of coordinates (couplers included: a
+    spanned dependent coordinate makes its drivers spanned too) can be summed and still be read
+    apart. Greedy colouring in the given order; gait2392 needs 27 groups (27 muscles cross the
+    right hip).
+    """
+    groups: list[list[int]] = []
+    used: list[np.ndarray] = []
+    for i in rows:
+        for g, u in zip(groups, used):
+            if not (topo.spans[i] & u).any():
+                g.append(int(i))
+                u |= topo.spans[i]
+                break
+        else:
+            groups.append([int(i)])
+            used.append(topo.spans[i].copy())
+    return groups
+
+
+def _compute_loaded(m, state, label, kin, muscles, coordinates, missing, window,
+                    method: Literal["forces", "speeds"] = "forces") -> MusculotendonGeometry:
+    """The geometry of an initialized model (``state`` is overwritten).
+
+    ``method`` (private) chooses how the moment arms of wrap-free paths are computed: ``"forces"``
+    (default) from OpenSim's unit-tension equivalent forces where that is exact
+    (``ModelTopology.force_exact``), the lengthening-speed method for the other wrap-free paths;
+    ``"speeds"`` the lengthening-speed method for all of them (the method before 2026-12-13, kept
+    as the reference of tests/model/test_geometry_fast.py). Wrapping paths use central differences
+    either way.
+    """
+    if method not in ("forces", "speeds"):
+        raise ValueError(f"method must be 'forces' or 'speeds', got {method!r}")
     osim = import_opensim()
     chosen = _select_muscles(model_muscles(m), muscles, label)
     topo = analyze_model(osim, m, state, chosen)
@@ -354,7 +390,9 @@ def _compute_loaded(m, state, label, kin, muscles, coordinates, missing, window)
     arms = np.zeros((n_f, n_m, n_c))
     nu = state.getNU()
     smooth = ~topo.has_wrap
-    spanning = {k: np.flatnonzero(topo.spans[:, k] & smooth) for k in list(active) + extra}
+    by_force = smooth & topo.force_exact if method == "forces" else np.zeros(n_m, dtype=bool)
+    by_speed = smooth & ~by_force
+    spanning = {k: np.flatnonzero(topo.spans[:, k] & by_speed) for k in list(active) + extra}
     wrapping = {k: np.flatnonzero(topo.spans[:, k] & topo.has_wrap) for k in list(active) + extra}
     flagged = np.zeros((n_f, n_m), dtype=bool)
     for sw in topo.switches:
@@ -381,10 +419,13 @@ def _compute_loaded(m, state, label, kin, muscles, coordinates, missing, window)
                osim.Vector.createFromMat(np.bincount(topo.u_index[list(g)], minlength=nu).astype(float))
                for g, _reads in group_reads]
     zero_u = osim.Vector(nu, 0.0)
+    forces = _EquivalentForces(osim, m, state, topo, paths, np.flatnonzero(by_force), list(active) + extra)
     for f in range(n_f):
         set_pose(q[f])
         m.realizePosition(state)
         lengths[f] = [length_of(p, state) for p in paths]
+        if forces.rows.size:
+            forces.frame(q[f], arms[f])
         for (group, reads), u_fixed in zip(group_reads, fixed_u):
             if u_fixed is not None:
                 state.setU(u_fixed)
@@ -401,7 +442,8 @@ def _compute_loaded(m, state, label, kin, muscles, coordinates, missing, window)
             m.realizeVelocity(state)
             speeds = [-speed_of(p, state) for p in reads]
             arms[f, group_rows[group_key(group)], group_cols[group_key(group)]] = speeds
-        state.setU(zero_u)
+        if group_reads:
+            state.setU(zero_u)
         if topo.has_wrap.any():
             _wrap_frame(osim, m, state, topo, coord_objs, paths, q[f], list(active) + extra, wrapping,
                         arms[f], flagged[f], window)
@@ -415,6 +457,94 @@ def _compute_loaded(m, state, label, kin, muscles, coordinates, missing, window)
         coordinates=tuple(topo.coordinate_names[k] for k in columns),
         flagged=flagged,
     )
+
+
+class _EquivalentForces:
+    """Moment arms of wrap-free paths from OpenSim's unit-tension generalized forces (private).
+
+    At a realized position, ``GeometryPath.addInEquivalentForces(state, 1, F_body, f_mob)`` gives
+    the body forces (and moving-point mobility forces) of a unit tension, and
+    ``SimbodyMatterSubsystem.multiplyBySystemJacobianTranspose`` maps them to generalized forces
+    ``g = J^T F_body + f_mob``. By virtual work, ``g_k = -dl/dq_k = r_k``: the same exact
+    derivative as the lengthening speed with a unit generalized speed (Sherman et al. 2013), and
+    the way OpenSim applies muscle tension. It needs no velocity realization, and one product per
+    group of muscles that share no coordinate (:func:`_force_groups`) instead of one speed
+    evaluation per muscle and coordinate: on gait2392, 27 products and 92 force evaluations per
+    frame instead of 4 velocity realizations and 262 speed evaluations.
+
+    The body forces are accumulated over the groups of a frame and never cleared (allocating a
+    zero vector costs as much as a product); group ``j``'s generalized forces are the difference
+    of the running sums after groups ``j`` and ``j-1`` (rounding ~1e-16 of the sum, < 1e-15 m).
+    For a coordinate ``k`` that drives a coupled coordinate ``d = f(q_k)`` the moment arm includes
+    the coupled part, ``g_k + f'(q_k) g_d``, as in the lengthening-speed method.
+    """
+
+    def __init__(self, osim, m, state, topo: ModelTopology, paths, rows, ks):
+        self.osim, self.state, self.topo = osim, state, topo
+        self.rows = np.asarray(rows, dtype=int)
+        self.nu = state.getNU()
+        if not self.rows.size:
+            return
+        self.matter = m.getMatterSubsystem()
+        jac = osim.Matrix()
+        self.matter.calcSystemJacobian(state, jac)  # (6 n_bodies, n_u): gives the body count
+        self.n_bodies = jac.nrow() // 6
+        sim, simbody = osim.simulation._simulation, osim.simbody._simbody
+        # the bindings' own functions, called directly (as _path_functions): ~0.3 us less per call
+        self._add = getattr(sim, "AbstractGeometryPath_addInEquivalentForces", None) or \
+            (lambda p, s, t, b, f: p.addInEquivalentForces(s, t, b, f))  # pragma: no cover
+        self._jt = getattr(simbody, "SimbodyMatterSubsystem_multiplyBySystemJacobianTranspose", None) or \
+            (lambda mat, s, b, g: mat.multiplyBySystemJacobianTranspose(s, b, g))  # pragma: no cover
+        raw = getattr(simbody, "VectorBaseDouble__to_numpy", None)
+        self._np = raw if raw is not None else (lambda v, n: v.to_numpy())  # pragma: no cover
+        self._zero = osim.SpatialVec(osim.Vec3(0.0), osim.Vec3(0.0))
+        self._gen = osim.Vector(self.nu, 0.0)
+        groups = _force_groups(topo, self.rows)
+        ks = np.asarray(ks, dtype=int)
+        moving = {i for i in self.rows if _has_moving_point(osim, paths[i])}
+        self.group_paths = [[paths[i] for i in g] for g in groups]
+        self.group_moving = [bool(moving.intersection(g)) for g in groups]
+        cells = [(j, i, k) for j, g in enumerate(groups) for i in g for k in ks if topo.spans[i, k]]
+        self.cell_group = np.array([c[0] for c in cells], dtype=int)
+        self.cell_row = np.array([c[1] for c in cells], dtype=int)
+        self.cell_col = np.array([c[2] for c in cells], dtype=int)
+        self.cell_u = topo.u_index[self.cell_col]
+        # couplers: r_k += f'(q_k) g_d for the cells of an independent k that drives dependent d
+        self.coupled = []
+        dependent = topo.dependent
+        for c in topo.couplers:
+            for pos, k in enumerate(c.independent):
+                sel = np.flatnonzero((self.cell_col == k) & ~dependent[k])
+                if sel.size:
+                    self.coupled.append((c, pos, sel, topo.u_index[c.dependent]))
+        self._sums = np.empty((len(groups), self.nu))
+
+    def frame(self, q_frame, arms_f) -> None:
+        """Fill ``arms_f[rows, spanned coordinates]`` at the pose already realized in ``state``."""
+        osim, state, add, jt, to_np, nu = self.osim, self.state, self._add, self._jt, self._np, self.nu
+        body = osim.VectorOfSpatialVec(self.n_bodies, self._zero)
+        mobility = osim.Vector(nu, 0.0)
+        mob = np.zeros(nu)
+        sums = self._sums
+        for j, (group, has_moving) in enumerate(zip(self.group_paths, self.group_moving)):
+            for p in group:
+                add(p, state, 1.0, body, mobility)
+            jt(self.matter, state, body, self._gen)
+            if has_moving:  # mobility forces come from moving path points only
+                mob = to_np(mobility, nu)
+            sums[j] = to_np(self._gen, nu)
+            sums[j] += mob
+        g = np.diff(sums, axis=0, prepend=0.0)
+        values = g[self.cell_group, self.cell_u]
+        for c, pos, sel, u_dep in self.coupled:
+            grad = c.gradient(osim, q_frame[list(c.independent)])[pos]
+            values[sel] += grad * g[self.cell_group[sel], u_dep]
+        arms_f[self.cell_row, self.cell_col] = values
+
+
+def _has_moving_point(osim, path) -> bool:
+    pps = path.getPathPointSet()
+    return any(osim.MovingPathPoint.safeDownCast(pps.get(k)) is not None for k in range(pps.getSize()))
 
 
 def _path_functions(osim):
@@ -562,7 +692,9 @@ def _model_coordinates(osim, topo: ModelTopology, kin, missing, label):
             if diff > 1e-6:
                 warnings.warn(
                     f"coordinate {names[c.dependent]!r} in the kinematics differs from its constraint "
-                    f"{c.name!r} by up to {diff:.4g}; the constraint's value is used",
+                    f"{c.name!r} by up to {diff:.4g} (rad or m"
+                    f"{'; over 1: a file that writes it in degrees?' if diff > 1.0 else ''}); the constraint's "
+                    "value is used",
                     DataQualityWarning, stacklevel=3,
                 )
         q[:, c.dependent] = new_q

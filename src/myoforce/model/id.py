@@ -44,7 +44,8 @@ from .external_loads import (
 from .ik import _uniform_step, check_coordinate_ranges, differentiate_coordinates, lowpass_columns
 from .osim import OsimModel, _quiet_opensim, as_model
 
-__all__ = ["inverse_dynamics", "read_kinematics", "floating_base_coordinates", "enforce_coupled_coordinates"]
+__all__ = ["inverse_dynamics", "read_kinematics", "floating_base_coordinates", "enforce_coupled_coordinates",
+           "independent_generalized_forces"]
 
 _PATH_VALUE = re.compile(r"^/jointset/[^/]+/([^/]+)/value$")
 
@@ -101,6 +102,79 @@ def floating_base_coordinates(model: OsimModel) -> tuple[str, ...]:
     from .osim import ground_joint_coordinates
 
     return ground_joint_coordinates(model.opensim_model, six_dof_only=True)
+
+
+def independent_generalized_forces(osim_model, state, moments: TimeSeries, coordinates: TimeSeries):
+    """Generalized forces of the independent, unlocked coordinates, as muscles must balance them.
+
+    Inverse dynamics (OpenSim's and ours) reports a generalized force for every coordinate. A
+    locked coordinate's (GC5's subtalar and mtp) is carried by the lock, a reaction no actuator
+    supplies: it is dropped. A coordinate driven by a CoordinateCouplerConstraint
+    ``q_d = s f(q_i)`` (the patella ``knee_angle_*_beta`` of Rajagopal 2015 models) moves only
+    with its independent coordinate, so by virtual work its generalized force is added to the
+    independent one's with the factor ``s f'(q_i)``: the moment arms of ``computeMomentArm``
+    about ``q_i`` include the dependent share likewise (``docs/geometry.md``).
+
+    Parameters
+    ----------
+    osim_model : opensim.Model
+        Initialized (``state`` its state).
+    moments : TimeSeries
+        Channels ``<coordinate>_moment`` / ``<coordinate>_force`` (or the bare names), N*m or N.
+    coordinates : TimeSeries
+        The coordinates (rad, m) on the same frames, with every independent coordinate of a coupler.
+
+    Returns
+    -------
+    moments : TimeSeries
+        Without the locked and dependent channels; folded onto the independent ones.
+    notes : dict
+        ``{"locked": [...], "folded": {dependent: independent}}`` (coordinate names).
+    """
+    from ._geometry_topology import _couplers
+
+    osim = import_opensim()
+    cs = osim_model.getCoordinateSet()
+    names = [cs.get(i).getName() for i in range(cs.getSize())]
+    index = {n: i for i, n in enumerate(names)}
+    strip = lambda lab: re.sub(r"_(moment|force)$", "", lab)
+    coord_of = {lab: strip(lab) for lab in moments.labels}
+    channel = {c: lab for lab, c in coord_of.items()}
+    values = np.array(moments.values, dtype=float, copy=True)
+    col = {lab: j for j, lab in enumerate(moments.labels)}
+    locked, folded = [], {}
+    for c in (x for x in coord_of.values() if x in index):
+        if cs.get(c).getDefaultLocked():
+            locked.append(c)
+    cons = osim_model.getConstraintSet()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # other constraint types are warned about by the geometry
+        couplers = _couplers(osim, osim_model, index)
+    for cp in couplers:
+        dep = names[cp.dependent]
+        if dep not in channel:
+            continue
+        if len(cp.independent) != 1:
+            raise ModelError(f"coupled coordinate {dep!r} depends on {len(cp.independent)} coordinates; only "
+                             "one independent coordinate is supported when folding its generalized force")
+        ind = names[cp.independent[0]]
+        if ind not in channel:
+            raise ModelError(f"generalized force of the coupled coordinate {dep!r} cannot be folded: its "
+                             f"independent coordinate {ind!r} has no channel in the moments")
+        if ind not in coordinates.labels:
+            raise ValueError(f"coordinates lack {ind!r}, the independent coordinate of {dep!r}")
+        con = cons.get(cp.name)
+        scale = (float(osim.PropertyHelper.getValueDouble(con.getPropertyByName("scale_factor")))
+                 if con.hasProperty("scale_factor") else 1.0)
+        q = coordinates.channel(ind)
+        slope = scale * np.array([cp.gradient(osim, np.array([v]))[0] for v in q])
+        values[:, col[channel[ind]]] += slope * values[:, col[channel[dep]]]
+        folded[dep] = ind
+    drop = {channel[c] for c in locked} | {channel[d] for d in folded}
+    keep = [j for j, lab in enumerate(moments.labels) if lab not in drop]
+    out = TimeSeries(moments.time, values[:, keep], [moments.labels[j] for j in keep],
+                     [moments.units[j] for j in keep], frame=moments.frame, name=moments.name)
+    return out, {"locked": locked, "folded": folded}
 
 
 def _with_defaults(q: TimeSeries, model: OsimModel, where: str) -> TimeSeries:

@@ -4,7 +4,7 @@
 >>> solution = solver.solve(problem)              # doctest: +SKIP
 """
 
-from .actuators import CoordinateActuatorSpec, read_actuators_xml, reserve_actuators
+from .actuators import CoordinateActuatorSpec, model_coordinate_actuators, read_actuators_xml, reserve_actuators
 from .emg_driven import (
     CalibrationReport,
     EMGDrivenModel,
@@ -23,7 +23,7 @@ from .synergy import SynergyOptimization
 __all__ = [
     "MuscleProblem", "MuscleSolution", "StaticOptimization", "OpenSimStaticOptimization",
     "PhysiologicalPHY1", "PhysiologicalPHY2", "PhysiologicalPHY3", "SynergyOptimization",
-    "CoordinateActuatorSpec", "read_actuators_xml", "reserve_actuators",
+    "CoordinateActuatorSpec", "read_actuators_xml", "reserve_actuators", "model_coordinate_actuators",
     "SOLVERS", "make_solver", "available_methods",
     # an estimator (fit on calibration trials, then predict), not a per-problem solver: not in SOLVERS
     "EMGDrivenModel", "EMGDrivenParameters", "EMGDrivenPrediction", "CalibrationReport", "moment_metrics",

@@ -29,7 +29,7 @@ import numpy as np
 
 from ..errors import InputFileError
 
-__all__ = ["CoordinateActuatorSpec", "read_actuators_xml", "reserve_actuators"]
+__all__ = ["CoordinateActuatorSpec", "read_actuators_xml", "reserve_actuators", "model_coordinate_actuators"]
 
 DEFAULT_TRANSLATION_AXES = {"x": "pelvis_tx", "y": "pelvis_ty", "z": "pelvis_tz"}
 DEFAULT_ROTATION_AXES = {"x": "pelvis_list", "y": "pelvis_rotation", "z": "pelvis_tilt"}
@@ -207,4 +207,27 @@ def read_actuators_xml(
                 path,
                 f"actuator {name!r} is a {elem.tag}; supported: CoordinateActuator, PointActuator, TorqueActuator",
             )
+    return tuple(out)
+
+
+def model_coordinate_actuators(osim_model, floating_base=()) -> tuple[CoordinateActuatorSpec, ...]:
+    """The enabled CoordinateActuators of an OpenSim model's force set, as solver specs.
+
+    OpenSim's StaticOptimization uses them (its model force set) next to the muscles; those on
+    ``floating_base`` coordinates are residuals, the others reserves.
+    """
+    from .._backends import import_opensim
+
+    osim = import_opensim()
+    fs = osim_model.getForceSet()
+    base = set(floating_base)
+    out = []
+    for i in range(fs.getSize()):
+        f = fs.get(i)
+        if f.getConcreteClassName() != "CoordinateActuator" or not f.get_appliesForce():
+            continue
+        ca = osim.CoordinateActuator.safeDownCast(f)
+        c = ca.get_coordinate()
+        out.append(CoordinateActuatorSpec(ca.getName(), c, float(ca.getOptimalForce()), float(ca.getMinControl()),
+                                          float(ca.getMaxControl()), kind="residual" if c in base else "reserve"))
     return tuple(out)

@@ -78,23 +78,11 @@ def _digest(*paths: Path, extra: str = "") -> str:
 
 
 def model_actuators(osim_model):
-    """The model's CoordinateActuators as solver specs (pelvis ones as residuals)."""
-    from myoforce._backends import import_opensim
-    from myoforce.solvers.actuators import CoordinateActuatorSpec
+    """The model's CoordinateActuators as solver specs (floating-base ones as residuals)."""
+    from myoforce.model.osim import ground_joint_coordinates
+    from myoforce.solvers.actuators import model_coordinate_actuators
 
-    osim = import_opensim()
-    fs = osim_model.getForceSet()
-    out = []
-    for i in range(fs.getSize()):
-        f = fs.get(i)
-        if f.getConcreteClassName() != "CoordinateActuator":
-            continue
-        ca = osim.CoordinateActuator.safeDownCast(f)
-        c = ca.get_coordinate()
-        kind = "residual" if c.startswith("pelvis_") else "reserve"
-        out.append(CoordinateActuatorSpec(ca.getName(), c, float(ca.getOptimalForce()),
-                                          float(ca.getMinControl()), float(ca.getMaxControl()), kind=kind))
-    return tuple(out)
+    return model_coordinate_actuators(osim_model, ground_joint_coordinates(osim_model))
 
 
 def gait_cycle(paths: dict[str, Path]) -> tuple[float, float]:
