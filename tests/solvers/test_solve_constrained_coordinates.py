@@ -44,12 +44,9 @@ def test_independent_generalized_forces_fold_and_drop(gc5_id, tmp_path):
     i = text.index('<CoordinateCouplerConstraint name="patellofemoral_knee_angle_l_con">')
     j = text.index("<scale_factor>1</scale_factor>", i)
     (tmp_path / "m.osim").write_text(text[:j] + "<scale_factor>0.5</scale_factor>" + text[j + 30:])
-    for path in (d / "model" / "Geometry",):
-        if path.exists():
-            (tmp_path / "Geometry").symlink_to(path)
     m = osim.Model(str(tmp_path / "m.osim"))
-    state = m.initSystem()
-    red, notes = independent_generalized_forces(m, state, mom, q)
+    m.initSystem()
+    red, notes = independent_generalized_forces(m, mom, q)
     assert sorted(notes["locked"]) == ["mtp_angle_l", "mtp_angle_r", "subtalar_angle_l", "subtalar_angle_r"]
     assert notes["folded"] == {"knee_angle_r_beta": "knee_angle_r", "knee_angle_l_beta": "knee_angle_l"}
     assert not any(x.startswith(("subtalar", "mtp")) or "_beta" in x for x in red.labels)

@@ -280,7 +280,7 @@ def solve_files(model, kinematics, moments, method, *, exponent=None, actuators=
         )
     kin = opensim_tool_kinematics(m, kinematics, times, lowpass=lowpass)
     # locked coordinates dropped, coupled ones (a patella) folded onto their independent coordinate
-    mom_ts, reduced = independent_generalized_forces(m, state, mom_ts, kin.coordinates)
+    mom_ts, reduced = independent_generalized_forces(m, mom_ts, kin.coordinates)
     if reduced["locked"] or reduced["folded"]:
         warnings.warn(
             f"{moments}: generalized forces of locked coordinates {reduced['locked']} not solved for (the lock "

@@ -104,7 +104,7 @@ def floating_base_coordinates(model: OsimModel) -> tuple[str, ...]:
     return ground_joint_coordinates(model.opensim_model, six_dof_only=True)
 
 
-def independent_generalized_forces(osim_model, state, moments: TimeSeries, coordinates: TimeSeries):
+def independent_generalized_forces(osim_model, moments: TimeSeries, coordinates: TimeSeries):
     """Generalized forces of the independent, unlocked coordinates, as muscles must balance them.
 
     Inverse dynamics (OpenSim's and ours) reports a generalized force for every coordinate. A
@@ -118,7 +118,7 @@ def independent_generalized_forces(osim_model, state, moments: TimeSeries, coord
     Parameters
     ----------
     osim_model : opensim.Model
-        Initialized (``state`` its state).
+        Initialized.
     moments : TimeSeries
         Channels ``<coordinate>_moment`` / ``<coordinate>_force`` (or the bare names), N*m or N.
     coordinates : TimeSeries

@@ -307,7 +307,12 @@ def build_problem(model, kinematics, moments, geometry, emg, config: RunConfig):
     from ..model.muscle_parameters import read_muscle_parameters
     from ..solvers import MuscleProblem, reserve_actuators
 
+    from ..model.id import independent_generalized_forces
+
     base = floating_base(model)
+    # locked coordinates dropped, coupled ones (a patella) folded onto their independent one
+    reduced, _notes = independent_generalized_forces(model.opensim_model, moments.moments, kinematics.coordinates)
+    moments = JointMoments(reduced, moments.residuals, provenance=moments.provenance)
     tracked = [c for c in moments.moments.labels if c in geometry.coordinates or c in base]
     untracked = [c for c in moments.moments.labels if c not in tracked]
     if untracked:  # no muscle spans them (locked, coupled, or e.g. a lumbar joint without muscles)
