@@ -70,6 +70,11 @@ class ModelTopology:
     switches: list[Switch]
     range_min: np.ndarray           # (n_coordinates,), rad or m
     range_max: np.ndarray
+    #: bool, (n_muscles,): OpenSim's ``GeometryPath.addInEquivalentForces`` of this path is the
+    #: exact ``-dl/dq`` (no wrapping; only PathPoint/ConditionalPathPoint/MovingPathPoint; every
+    #: moving point driven by one coordinate of a CustomJoint/PinJoint/SliderJoint and alone on
+    #: its body). See :func:`_equivalent_forces_exact`.
+    force_exact: np.ndarray | None = None
 
     @property
     def dependent(self) -> np.ndarray:
@@ -120,6 +125,7 @@ def analyze_model(osim, model, state, muscles) -> ModelTopology:
     spans = np.zeros((n_m, n_c), dtype=bool)
     has_wrap = np.zeros(n_m, dtype=bool)
     switches: list[Switch] = []
+    force_exact = np.zeros(n_m, dtype=bool)
     for i, mu in enumerate(muscles):
         path = osim.GeometryPath.safeDownCast(mu.getPath())
         if path is None:
@@ -145,6 +151,7 @@ def analyze_model(osim, model, state, muscles) -> ModelTopology:
                 switches.append(Switch(i, ci, float(cond.get_range(0)), float(cond.get_range(1))))
         ws = path.getWrapSet()
         has_wrap[i] = ws.getSize() > 0
+        force_exact[i] = not has_wrap[i] and _equivalent_forces_exact(osim, pps)
         for k in range(ws.getSize()):
             bodies.add(_body_of(ws.get(k).getWrapObject().getFrame()))
         chains = [ancestors(b) for b in bodies]
@@ -158,7 +165,45 @@ def analyze_model(osim, model, state, muscles) -> ModelTopology:
                 spans[i, list(c.independent)] = True
     return ModelTopology(names, rotational, locked, defaults, u_index, tuple(m.getName() for m in muscles),
                          spans, has_wrap, couplers, switches,
-                         np.array([c.getRangeMin() for c in coords]), np.array([c.getRangeMax() for c in coords]))
+                         np.array([c.getRangeMin() for c in coords]), np.array([c.getRangeMax() for c in coords]),
+                         force_exact)
+
+
+#: Path point classes whose ``addInEquivalentForces`` treatment is known (OpenSim 4.6 GeometryPath).
+_KNOWN_POINTS = {"PathPoint", "ConditionalPathPoint", "MovingPathPoint"}
+#: Joints whose coordinates have q = u (``applyOneMobilityForce`` at the coordinate's Q index is
+#: then its generalized force).
+_Q_EQUALS_U_JOINTS = {"CustomJoint", "PinJoint", "SliderJoint"}
+
+
+def _equivalent_forces_exact(osim, pps) -> bool:
+    """Whether OpenSim's unit-tension forces of a wrap-free path are exactly ``-dl/dq``.
+
+    ``GeometryPath::addInEquivalentForces`` applies the tension at both ends of each segment whose
+    points lie on different bodies, plus, for a MovingPathPoint, the generalized force
+    ``dP/dq . F`` on the coordinate of its *x* location function. Mapped to generalized forces
+    (``multiplyBySystemJacobianTranspose``) this is ``-dl/dq`` (virtual work) unless a moving
+    point shares its body with another point of the path (that segment is skipped although its
+    length changes), or its x/y/z functions depend on different coordinates, or its coordinate's
+    joint has q != u. Such paths (none in gait2392 or the Rajagopal models) keep the
+    lengthening-speed method.
+    """
+    bodies = [_body_of(pps.get(k).getParentFrame()) for k in range(pps.getSize())]
+    for k in range(pps.getSize()):
+        pp = pps.get(k)
+        if pp.getConcreteClassName() not in _KNOWN_POINTS:
+            return False
+        moving = osim.MovingPathPoint.safeDownCast(pp)
+        if moving is None:
+            continue
+        if not moving.hasXCoordinate() or bodies.count(bodies[k]) > 1:
+            return False
+        names = {getattr(moving, get)().getName()
+                 for has, get in (("hasXCoordinate", "getXCoordinate"), ("hasYCoordinate", "getYCoordinate"),
+                                  ("hasZCoordinate", "getZCoordinate")) if getattr(moving, has)()}
+        if len(names) != 1 or moving.getXCoordinate().getJoint().getConcreteClassName() not in _Q_EQUALS_U_JOINTS:
+            return False
+    return True
 
 
 def _speed_indices(osim, model, state, coords) -> np.ndarray:

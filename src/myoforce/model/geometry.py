@@ -486,9 +486,7 @@ class _EquivalentForces:
         if not self.rows.size:
             return
         self.matter = m.getMatterSubsystem()
-        jac = osim.Matrix()
-        self.matter.calcSystemJacobian(state, jac)  # (6 n_bodies, n_u): gives the body count
-        self.n_bodies = jac.nrow() // 6
+        self.n_bodies = None  # mobilized bodies incl. ground: from the system Jacobian at the first frame
         sim, simbody = osim.simulation._simulation, osim.simbody._simbody
         # the bindings' own functions, called directly (as _path_functions): ~0.3 us less per call
         self._add = getattr(sim, "AbstractGeometryPath_addInEquivalentForces", None) or \
@@ -522,6 +520,10 @@ class _EquivalentForces:
     def frame(self, q_frame, arms_f) -> None:
         """Fill ``arms_f[rows, spanned coordinates]`` at the pose already realized in ``state``."""
         osim, state, add, jt, to_np, nu = self.osim, self.state, self._add, self._jt, self._np, self.nu
+        if self.n_bodies is None:
+            jac = osim.Matrix()
+            self.matter.calcSystemJacobian(state, jac)  # (6 n_bodies, n_u), needs Stage::Position
+            self.n_bodies = jac.nrow() // 6
         body = osim.VectorOfSpatialVec(self.n_bodies, self._zero)
         mobility = osim.Vector(nu, 0.0)
         mob = np.zeros(nu)
