@@ -183,8 +183,10 @@ def main(argv=None) -> int:
     # right-foot strikes at ~0.618 s and ~1.853 s (PROVENANCE.md): one stride is 1.235 s, so the
     # 2.0 s trial holds 1.62 cycles; per-cycle time = trial time / 1.62
     cycles = (sol.time[-1] - sol.time[0]) / (1.853 - 0.618)
+    per_method_total = {}
     for method in methods:
         s, tm = solve_files(MODEL, IK, ID, method, actuators=ACT, lowpass=6.0, progress=False)
+        per_method_total[method] = tm["total"]
         unmet = np.abs(s.constraint_violation.values)
         print(f"  {method:11s} solve {tm['solve']:.3f} s for {s.n_frames} frames = "
               f"{tm['solve'] / cycles:.3f} s per gait cycle ({int(s.success.sum())}/{s.n_frames} frames successful; "
@@ -209,6 +211,10 @@ def main(argv=None) -> int:
         print(f"OpenSim 4.6 AnalyzeTool+StaticOptimization: median {o:.3f} s of {len(runs)}")
         print(f"speed ratio OpenSim / myoforce (end to end): median of the paired ratios "
               f"{statistics.median(pairs):.1f}x (min {min(pairs):.1f}x, max {max(pairs):.1f}x)")
+        print("per method, OpenSim's median / that method's single end-to-end run (load, geometry, solve; "
+              "no output written):")
+        for method, total in per_method_total.items():
+            print(f"  {method:11s} {total:.3f} s -> {o / total:.1f}x")
     return 0
 
 
