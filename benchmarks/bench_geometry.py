@@ -8,13 +8,19 @@ Both sides evaluate the same model (OutputReference/subject01_simbody.osim, 92 m
 coordinates) at the same poses (opensim-results/subject01_walk1_ik.mot, 121 frames):
 
 * ours: ``myoforce.model.geometry.musculotendon_geometry`` with the cache off (lengths,
-  velocities and moment arms of every muscle for all 23 coordinates);
+  velocities and moment arms of every muscle for all 23 coordinates; model load included; median
+  of ``--repeats`` runs);
 * OpenSim: for each frame, set the coordinates, ``realizePosition``, ``Muscle.getLength`` for every
   muscle and ``Muscle.computeMomentArm`` for every muscle x coordinate pair.
 
 It prints both times, their ratio and the largest moment-arm difference over all pairs and frames.
 ``--frame-step N`` runs the (slow) OpenSim loop on every N-th frame only; ours always runs on all
 frames and is compared on the same subset.
+
+It also times the evaluation alone on one loaded model copy (no model load), ``--repeats`` times
+each, alternating: the default method (moment arms of wrap-free paths from OpenSim's unit-tension
+equivalent forces) and the previous lengthening-speed method (``method="speeds"``), and prints
+their medians and largest differences.
 """
 
 from __future__ import annotations
@@ -61,6 +67,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data", type=Path, default=_default_data(), help="shared data folder")
     parser.add_argument("--frame-step", type=int, default=1, help="OpenSim loop on every N-th frame")
+    parser.add_argument("--repeats", type=int, default=7, help="timings of the evaluation alone, per method")
     args = parser.parse_args(argv)
     folder = args.data / "opensim-gait2392-subject01"
     model_path = folder / "OutputReference" / "subject01_simbody.osim"
@@ -69,8 +76,11 @@ def main(argv=None) -> int:
         print(f"bench_geometry: dataset not found under {folder}", file=sys.stderr)
         return 2
 
+    import statistics
+
     from myoforce._backends import import_opensim
-    from myoforce.model.geometry import musculotendon_geometry
+    from myoforce.model.geometry import _compute_loaded, musculotendon_geometry
+    from myoforce.model.muscle_parameters import load_model_copy
 
     opensim = import_opensim()
     ref = opensim.Model(str(model_path))
@@ -82,9 +92,12 @@ def main(argv=None) -> int:
     muscles = [ref.getMuscles().get(i) for i in range(ref.getMuscles().getSize())]
 
     musculotendon_geometry(model_path, kin, coordinates=names, cache=False)  # warm-up (imports, first load)
-    t0 = time.perf_counter()
-    ours = musculotendon_geometry(model_path, kin, coordinates=names, cache=False)
-    t_ours = time.perf_counter() - t0
+    ours_times = []
+    for _ in range(args.repeats):  # median: one run varies by ~1.5x on the shared machine
+        t0 = time.perf_counter()
+        ours = musculotendon_geometry(model_path, kin, coordinates=names, cache=False)
+        ours_times.append(time.perf_counter() - t0)
+    t_ours = statistics.median(ours_times)
 
     frames = range(0, kin.coordinates.n_frames, args.frame_step)
     col = {n: j for j, n in enumerate(kin.coordinates.labels)}
@@ -108,11 +121,28 @@ def main(argv=None) -> int:
     print(f"gait2392 subject01 walk: {kin.coordinates.n_frames} frames, {len(muscles)} muscles, "
           f"{len(coords)} coordinates ({n_pairs} muscle x coordinate pairs)")
     print(f"myoforce musculotendon_geometry : {t_ours:8.3f} s for {kin.coordinates.n_frames} frames "
-          f"({1e3 * t_ours / kin.coordinates.n_frames:.2f} ms/frame)")
+          f"({1e3 * t_ours / kin.coordinates.n_frames:.2f} ms/frame; model load included; median of {args.repeats})")
     print(f"OpenSim getLength+computeMomentArm: {t_osim:8.3f} s for {len(idx)} frames "
           f"({1e3 * t_osim / len(idx):.2f} ms/frame)")
     print(f"ratio (OpenSim / myoforce, per frame): {(t_osim / len(idx)) / (t_ours / kin.coordinates.n_frames):.1f}")
     print(f"max |moment arm difference|: {d_arm:.3e} m   max |length difference|: {d_len:.3e} m")
+
+    m, st, label, _ = load_model_copy(model_path)
+    times = {"forces": [], "speeds": []}
+    last = {}
+    for _ in range(args.repeats):
+        for method in times:
+            t0 = time.perf_counter()
+            last[method] = _compute_loaded(m, st, label, kin, None, names, "error", np.deg2rad(1.0), method=method)
+            times[method].append(time.perf_counter() - t0)
+    med = {k: statistics.median(v) for k, v in times.items()}
+    a, b = last["forces"], last["speeds"]
+    print(f"evaluation alone (model loaded), median of {args.repeats}: equivalent forces {med['forces']:.4f} s, "
+          f"lengthening speeds (previous) {med['speeds']:.4f} s: {100 * (1 - med['forces'] / med['speeds']):.0f} % less "
+          f"(min {min(times['forces']):.4f} vs {min(times['speeds']):.4f} s)")
+    print(f"forces vs speeds: max |moment arm diff| {np.abs(a.moment_arms - b.moment_arms).max():.3e} m, "
+          f"|length diff| {np.abs(a.lengths.values - b.lengths.values).max():.3e} m, "
+          f"|velocity diff| {np.abs(a.velocities.values - b.velocities.values).max():.3e} m/s")
     return 0
 
 

@@ -5,11 +5,14 @@
 
 * lengths from the path (``realizePosition`` + ``GeometryPath.getLength``), so via points,
   conditional and moving path points and wrapping surfaces are OpenSim's own;
-* moment arms ``r_k = -dl/dq_k`` from the path's lengthening speed with a unit generalized speed
-  of coordinate ``k`` (and the coupled speeds of CoordinateCouplerConstraint dependents), which is
-  the exact derivative OpenSim's ``computeMomentArm`` computes, at one velocity realization per
-  coordinate and frame instead of one solver call per muscle and coordinate. Paths with wrapping
-  surfaces use central differences of the path length instead (see docs/geometry.md for why);
+* moment arms ``r_k = -dl/dq_k`` of wrap-free paths from OpenSim's unit-tension equivalent forces
+  (``GeometryPath.addInEquivalentForces`` mapped to generalized forces by the system Jacobian
+  transpose, plus the coupled part for CoordinateCouplerConstraint drivers): the exact derivative,
+  one product per group of muscles that share no coordinate and no velocity realization. Paths for
+  which OpenSim's forces are not exact (a moving path point sharing its body with another point,
+  ...; none in gait2392 or the Rajagopal-based models) use the path's lengthening speed with a unit
+  generalized speed of coordinate ``k`` instead. Paths with wrapping surfaces use central
+  differences of the path length (see docs/geometry.md for why);
 * velocities ``v = -sum_k r_k qdot_k`` from the same moment arms and the kinematics' speeds.
 
 Results are cached in memory (and optionally on disk) by the model's content and the kinematics'
