@@ -134,10 +134,12 @@ def analyze_model(osim, model, state, muscles) -> ModelTopology:
                 "only point-based paths are supported"
             )
         bodies = set()
+        point_bodies = []
         pps = path.getPathPointSet()
         for k in range(pps.getSize()):
             pp = pps.get(k)
-            bodies.add(_body_of(pp.getParentFrame()))
+            point_bodies.append(_body_of(pp.getParentFrame()))
+            bodies.add(point_bodies[-1])
             moving = osim.MovingPathPoint.safeDownCast(pp)
             if moving is not None:
                 for has, get in (("hasXCoordinate", "getXCoordinate"), ("hasYCoordinate", "getYCoordinate"),
@@ -151,7 +153,7 @@ def analyze_model(osim, model, state, muscles) -> ModelTopology:
                 switches.append(Switch(i, ci, float(cond.get_range(0)), float(cond.get_range(1))))
         ws = path.getWrapSet()
         has_wrap[i] = ws.getSize() > 0
-        force_exact[i] = not has_wrap[i] and _equivalent_forces_exact(osim, pps)
+        force_exact[i] = not has_wrap[i] and _equivalent_forces_exact(osim, pps, point_bodies)
         for k in range(ws.getSize()):
             bodies.add(_body_of(ws.get(k).getWrapObject().getFrame()))
         chains = [ancestors(b) for b in bodies]
@@ -176,7 +178,7 @@ _KNOWN_POINTS = {"PathPoint", "ConditionalPathPoint", "MovingPathPoint"}
 _Q_EQUALS_U_JOINTS = {"CustomJoint", "PinJoint", "SliderJoint"}
 
 
-def _equivalent_forces_exact(osim, pps) -> bool:
+def _equivalent_forces_exact(osim, pps, bodies) -> bool:
     """Whether OpenSim's unit-tension forces of a wrap-free path are exactly ``-dl/dq``.
 
     ``GeometryPath::addInEquivalentForces`` applies the tension at both ends of each segment whose
@@ -186,9 +188,8 @@ def _equivalent_forces_exact(osim, pps) -> bool:
     point shares its body with another point of the path (that segment is skipped although its
     length changes), or its x/y/z functions depend on different coordinates, or its coordinate's
     joint has q != u. Such paths (none in gait2392 or the Rajagopal models) keep the
-    lengthening-speed method.
+    lengthening-speed method. ``bodies``: the base body of each path point, in order.
     """
-    bodies = [_body_of(pps.get(k).getParentFrame()) for k in range(pps.getSize())]
     for k in range(pps.getSize()):
         pp = pps.get(k)
         if pp.getConcreteClassName() not in _KNOWN_POINTS:

@@ -25,6 +25,7 @@ import hashlib
 import os
 import warnings
 from collections import OrderedDict
+from itertools import repeat
 from pathlib import Path
 from typing import Literal, Sequence
 
@@ -350,16 +351,17 @@ def _force_groups(topo: ModelTopology, rows) -> list[list[int]]:
     right hip).
     """
     groups: list[list[int]] = []
-    used: list[np.ndarray] = []
-    for i in rows:
-        for g, u in zip(groups, used):
-            if not (topo.spans[i] & u).any():
-                g.append(int(i))
-                u |= topo.spans[i]
+    used: list[int] = []  # bit masks of the coordinates each group spans
+    masks = [int(sum(1 << int(k) for k in np.flatnonzero(topo.spans[i]))) for i in rows]
+    for i, mask in zip(rows, masks):
+        for j, u in enumerate(used):
+            if not mask & u:
+                groups[j].append(int(i))
+                used[j] = u | mask
                 break
         else:
             groups.append([int(i)])
-            used.append(topo.spans[i].copy())
+            used.append(mask)
     return groups
 
 
@@ -426,7 +428,7 @@ def _compute_loaded(m, state, label, kin, muscles, coordinates, missing, window,
     for f in range(n_f):
         set_pose(q[f])
         m.realizePosition(state)
-        lengths[f] = [length_of(p, state) for p in paths]
+        lengths[f] = list(map(length_of, paths, repeat(state)))
         if forces.rows.size:
             forces.frame(q[f], arms[f])
         for (group, reads), u_fixed in zip(group_reads, fixed_u):
@@ -518,7 +520,8 @@ class _EquivalentForces:
                 sel = np.flatnonzero((self.cell_col == k) & ~dependent[k])
                 if sel.size:
                     self.coupled.append((c, pos, sel, topo.u_index[c.dependent]))
-        self._sums = np.empty((len(groups), self.nu))
+        self.any_moving = any(self.group_moving)
+        self._no_mobility = np.zeros(self.nu)
 
     def frame(self, q_frame, arms_f) -> None:
         """Fill ``arms_f[rows, spanned coordinates]`` at the pose already realized in ``state``."""
@@ -529,17 +532,21 @@ class _EquivalentForces:
             self.n_bodies = jac.nrow() // 6
         body = osim.VectorOfSpatialVec(self.n_bodies, self._zero)
         mobility = osim.Vector(nu, 0.0)
-        mob = np.zeros(nu)
-        sums = self._sums
-        for j, (group, has_moving) in enumerate(zip(self.group_paths, self.group_moving)):
+        gen, matter = self._gen, self.matter
+        sums, mobs = [], []
+        mob = self._no_mobility
+        for group, has_moving in zip(self.group_paths, self.group_moving):
             for p in group:
                 add(p, state, 1.0, body, mobility)
-            jt(self.matter, state, body, self._gen)
+            jt(matter, state, body, gen)
+            sums.append(to_np(gen, nu))
             if has_moving:  # mobility forces come from moving path points only
                 mob = to_np(mobility, nu)
-            sums[j] = to_np(self._gen, nu)
-            sums[j] += mob
-        g = np.diff(sums, axis=0, prepend=0.0)
+            mobs.append(mob)
+        g = np.array(sums)
+        if self.any_moving:
+            g += np.array(mobs)
+        g[1:] -= g[:-1].copy()  # running sums -> each group's own generalized forces
         values = g[self.cell_group, self.cell_u]
         for c, pos, sel, u_dep in self.coupled:
             grad = c.gradient(osim, q_frame[list(c.independent)])[pos]
