@@ -173,17 +173,22 @@ def gait2392_millard(shared_data, tmp_path_factory):
     return {"model": model, "ik": ik, "actuators": act, "moments": out / "id_window.sto", "ref": ref, "out": out}
 
 
-def test_so_opensim_millard_reproduces_opensim(gait2392_millard):
+def _solve_so_opensim(g):
+    """`myoforce solve --method so-opensim` on the fixture's inputs; its activations.sto."""
     from myoforce.cli import main
     from myoforce.io.sto import read_sto
 
-    g = gait2392_millard
     out = g["out"] / "myoforce"
     rc = main(["solve", "--model", str(g["model"]), "--kinematics", str(g["ik"]), "--moments", str(g["moments"]),
                "--method", "so-opensim", "--exponent", "2", "--actuators", str(g["actuators"]),
                "--lowpass", "6", "--out", str(out), "--no-progress"])
     assert rc == 0
-    ours = read_sto(out / "activations.sto", rotational=())
+    return read_sto(out / "activations.sto", rotational=())
+
+
+def test_so_opensim_millard_reproduces_opensim(gait2392_millard):
+    g = gait2392_millard
+    ours = _solve_so_opensim(g)
     ref = g["ref"]
     muscles = [x for x in ref.labels if x not in RESIDUALS]
     assert len(muscles) == 92 and ref.n_frames == 20
@@ -299,16 +304,8 @@ def gc5_so(shared_data, tmp_path_factory):
 
 
 def test_so_opensim_gc5_reproduces_opensim(gc5_so):
-    from myoforce.cli import main
-    from myoforce.io.sto import read_sto
-
     g = gc5_so
-    out = g["out"] / "myoforce"
-    rc = main(["solve", "--model", str(g["model"]), "--kinematics", str(g["ik"]), "--moments", str(g["moments"]),
-               "--method", "so-opensim", "--exponent", "2", "--actuators", str(g["actuators"]),
-               "--lowpass", "6", "--out", str(out), "--no-progress"])
-    assert rc == 0
-    ours = read_sto(out / "activations.sto", rotational=())
+    ours = _solve_so_opensim(g)
     ref = g["ref"]
     muscles = list(g["muscles"])
     assert len(muscles) == 80 and ref.n_frames == 20
