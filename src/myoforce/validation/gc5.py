@@ -52,10 +52,6 @@ LOWPASS = 6.0
 KNEE = "walker_knee_l"
 #: Methods myoforce solves in-process; "so-opensim" is OpenSim's own StaticOptimization.
 MYOFORCE_METHODS = ("so-I", "so-II", "so-III", "so-IV")
-#: Coordinates with ID moments but no muscle path and no actuator in the GC5 model: the patella
-#: coupled coordinates (their load goes through the coupler constraint) and the locked subtalar/mtp.
-_NOT_SOLVED = ("knee_angle_r_beta", "knee_angle_l_beta", "subtalar_angle_r", "subtalar_angle_l",
-               "mtp_angle_r", "mtp_angle_l")
 N_SAMPLES = 101
 
 
@@ -175,9 +171,13 @@ def solve_myoforce(model, prep: PreparedTrial, method: str):
     from myoforce.model.muscle_parameters import read_muscle_parameters
     from myoforce.solvers import MuscleProblem, make_solver
 
+    from myoforce.model.id import independent_generalized_forces
+
     jm = prep.joint_moments
-    keep = [c for c in jm.moments.labels if c not in _NOT_SOLVED]
-    problem = MuscleProblem(joint_moments=JointMoments(jm.moments.select(keep), jm.residuals),
+    # locked subtalar/mtp dropped, the patella's generalized force folded onto the knee (as
+    # `myoforce solve` does; docs/decisions.md)
+    reduced, _notes = independent_generalized_forces(model.opensim_model, jm.moments, prep.kinematics.coordinates)
+    problem = MuscleProblem(joint_moments=JointMoments(reduced, jm.residuals),
                             geometry=prep.geometry, muscles=read_muscle_parameters(model),
                             kinematics=prep.kinematics, actuators=model_actuators(model.opensim_model),
                             floating_base=_floating_base(model.opensim_model))
