@@ -127,8 +127,8 @@ def solve_box_qp(A, b, w, lo, hi, p, *, tol=1e-8, max_iter=100):
 
     Returns x (n_f, n_x), status (n_f,) and the multipliers.
     """
-    if p == 2.0:
-        res = _qp.solve_separable_batch(A, b, w, lo, hi, p, tol=tol, max_iter=max_iter)
+    if p == 2.0:  # frames in time order: every other frame warm-started from its neighbours
+        res = _qp.solve_separable_sequence(A, b, w, lo, hi, p, tol=tol, max_iter=max_iter)
     else:
         res = _qp.solve_power_sequential(A, b, w, lo, hi, p, tol=tol, max_iter=max(max_iter, 200))
     x = res.x
