@@ -44,6 +44,12 @@ CANDIDATES = {
     "regularization_1e-4": {"synergists": None, "regularization": 1e-4},
     "regularization_1e-3": {"synergists": None, "regularization": 1e-3},
     "synergists": {},
+    # issue 7 second round, each on top of the synergists default (docs/emg_driven.md)
+    "per_muscle_activation": {"activation_parameters": "per_muscle"},
+    "per_muscle_shape": {"activation_parameters": ("shape_factor",)},
+    "delays_5": {"delays": tuple(range(10, 41, 5))},
+    "vasint_mean_vasti": {"synergists": {"semiten_l": "semimem_l", "bfsh_l": "bflh_l",
+                                         "vasint_l": ("vasmed_l", "vaslat_l")}},
 }
 
 

@@ -88,6 +88,9 @@ def test_trial_peak_refuses_an_all_zero_envelope():
     ({"regularization": {"not_a_parameter": 1.0}}, ValueError, "not_a_parameter"),
     ({"regularization": {"damping": float("nan")}}, ValueError, "damping"),
     ({"regularization": "strong"}, TypeError, "regularization"),
+    ({"activation_parameters": "mixed"}, ValueError, "activation_parameters"),
+    ({"activation_parameters": ("shape",)}, ValueError, "shape"),
+    ({"activation_parameters": 3}, TypeError, "activation_parameters"),
 ])
 def test_option_validation(kw, err, match):
     with pytest.raises(err, match=match):
@@ -132,3 +135,50 @@ def test_synergists_validation():
         EMGDrivenModel("unused.osim", synergists="nearest")._check_options()
     with pytest.raises(TypeError, match="synergists"):
         EMGDrivenModel("unused.osim", synergists=3)._check_options()
+
+
+def test_synergist_of_several_muscles_is_driven_by_their_joined_channel():
+    multi = EMGDrivenModel("unused.osim", mapping=RECORDED, synergists={"vasint_l": ("vasmed_l", "vaslat_l")})
+    assert multi._resolve_mapping(_StubModel(), ()) == dict(RECORDED, vasint_l="vasmed+vaslat")
+    # excluding one of the parts removes the combined muscle with it
+    ex = EMGDrivenModel("unused.osim", mapping=RECORDED, synergists={"vasint_l": ("vasmed_l", "vaslat_l")},
+                        exclude_channels=["vasmed"])
+    assert "vasint_l" not in ex._resolve_mapping(_StubModel(), ())
+    with pytest.raises(ModelError, match="not_a_muscle"):
+        EMGDrivenModel("unused.osim", mapping=RECORDED, synergists={"vasint_l": ("vasmed_l", "not_a_muscle")}
+                       )._resolve_mapping(_StubModel(), ())
+    with pytest.raises(TypeError, match="vasint_l"):
+        EMGDrivenModel("unused.osim", mapping=RECORDED, synergists={"vasint_l": 3})._resolve_mapping(_StubModel(), ())
+
+
+def test_joined_channel_prediction_equals_a_channel_holding_the_mean_of_the_normalized_envelopes():
+    """Muscle m1 driven by "ch0+ch1" gives the moments of m1 driven by a recorded channel whose
+    envelope is (s0 / p0 + s1 / p1) / 2 with peak divisor 1 (the definition, built by hand here)."""
+    tr = _trial(1.0)
+    peaks = (0.4, 0.7)  # arbitrary calibration peaks (V), different so that the per-part division matters
+    joined = dataclasses.replace(_params("calibration_peak", peaks), channels=("ch0", "ch0+ch1"))
+    got = EMGDrivenModel.from_parameters(joined, model="unused.osim").predict(tr).model_moment("knee_angle_l")
+    env = tr.envelopes.values
+    mean = 0.5 * (env[:, 0] / peaks[0] + env[:, 1] / peaks[1])
+    hand_env = np.column_stack([env[:, 0] / peaks[0], mean])  # both channels with peak divisor 1
+    hand_trial = dataclasses.replace(tr, envelopes=tr.envelopes.with_values(hand_env))
+    ref = EMGDrivenModel.from_parameters(_params("calibration_peak", (1.0, 1.0)), model="unused.osim")
+    expected = ref.predict(hand_trial).model_moment("knee_angle_l")
+    # same float operations up to the order of one division: agreement to rounding (1e-12 relative)
+    np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12 * np.max(np.abs(expected)))
+    # and it differs from driving m1 by ch1 alone (the mean matters)
+    alone = EMGDrivenModel.from_parameters(_params("calibration_peak", peaks), model="unused.osim")
+    assert np.max(np.abs(alone.predict(tr).model_moment("knee_angle_l") - got)) > 1.0
+
+
+def test_calibration_arrays_of_a_joined_channel_and_its_peaks():
+    """fit's side: the calibration EMG column of "ch0+ch1" is the mean of the parts' envelopes
+    each divided by its own peak (hand formula), and peaks are looked up per recorded part."""
+    tr = _trial(1.0)
+    peaks = {"ch0": 0.4, "ch1": 0.7}
+    arr = EMGDrivenModel._trial_arrays(tr, MUSCLES, ("ch0", "ch0+ch1"), peaks, ())
+    env = tr.envelopes.values
+    np.testing.assert_allclose(arr.emg[:, 1], 0.5 * (env[:, 0] / 0.4 + env[:, 1] / 0.7), rtol=1e-14)
+    np.testing.assert_allclose(arr.emg[:, 0], env[:, 0] / 0.4, rtol=1e-14)
+    own = EMGDrivenModel._peaks(tr, ("ch0", "ch0+ch1"), {}, "trial_peak")
+    assert own == {"ch0": float(env[:, 0].max()), "ch1": float(env[:, 1].max())}

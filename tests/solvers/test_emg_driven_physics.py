@@ -9,11 +9,13 @@ reproduce them and find the true delay).
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from myoforce._backends import import_opensim
 from myoforce.muscle import HillMuscleImprovedLloydBesier2003
 from myoforce.solvers._emg_driven_casadi import (
-    PARAMETER_BOUNDS, PER_MUSCLE as PER_MUSCLE_NAMES, CalibrationData, TrialArrays, calibrate, model_moments_casadi,
+    PARAMETER_BOUNDS, PER_MUSCLE as PER_MUSCLE_NAMES, CalibrationData, TrialArrays, _layout, calibrate,
+    model_moments_casadi,
 )
 from myoforce.solvers._emg_driven_physics import filter_input, hill_forces, neural_numpy, shape_activation
 from myoforce._backends import call_with_casadi
@@ -251,3 +253,28 @@ def test_bound_scaled_variables_reach_the_same_exact_fit():
     tracking = _tracking_numpy(_known_trials(), res["parameters"], 20)
     # the parameters are mapped back from [0, 1] correctly: NumPy on them gives the same objective
     assert np.isclose(tracking, res["tracking_objective"], rtol=1e-6, atol=1e-14)
+
+
+def test_per_muscle_shape_factor_only():
+    """``activation_parameters=("shape_factor",)``: A per muscle, γ₁, γ₂, γ shared (4 per-muscle
+    parameters + A per muscle + 3 shared). Moments made with a different A per muscle are fitted
+    exactly in this family; with one shared A they are not."""
+    truth = dict(TRUE, shape_factor=np.array([-0.3, -1.5, -2.7]))
+    trials = []
+    for k, phase in enumerate((0.0, 1.3)):
+        tr = _trial(f"t{k}", phase=phase)
+        _a, F = _forces(tr, truth, 20)
+        trials.append(TrialArrays(tr.name, tr.emg, tr.frame_index, tr.frame_weight, tr.lengths, tr.velocities,
+                                  tr.moment_arms, np.einsum("fm,fmc->fc", F, tr.moment_arms)))
+    res = call_with_casadi(calibrate, _data(trials, delays=(20,), n_starts=1, activation_parameters=("shape_factor",)))
+    assert len(res["free"]) == 5 * N_MUS + 3
+    assert sum(name.startswith("gamma1") for name in res["free"]) == 1
+    assert res["objective"] < 1e-6  # 0.1 % of peak RMS: the truth lies in the family (bounds included)
+    for name in ("gamma1", "gamma2", "optimal_length_factor"):  # shared ones: one value for all muscles
+        assert np.ptp(res["parameters"][name]) == 0.0
+    shared = call_with_casadi(calibrate, _data(trials, delays=(20,), n_starts=1))
+    # the truth is outside the shared family: the best shared fit stays clearly above the exact-fit
+    # level (10x the 1e-6 threshold above, i.e. > 0.3 % of peak RMS)
+    assert shared["objective"] > 1e-5
+    with pytest.raises(ValueError, match="not_a_parameter"):
+        _layout(_data(trials, activation_parameters=("not_a_parameter",)))

@@ -73,7 +73,7 @@ class CalibrationData:
     pennation_angle_at_optimal: np.ndarray
     max_contraction_velocity: np.ndarray
     identifiable: np.ndarray  # bool (n_muscles,): spans a calibrated coordinate
-    activation_parameters: str = "shared"  # or "per_muscle"
+    activation_parameters: str | tuple = "shared"  # or "per_muscle", or the names calibrated per muscle
     delays: tuple = (10, 20, 30, 40)
     delay_mode: str = "shared"  # or "per_muscle"
     n_starts: int = 3
@@ -95,6 +95,23 @@ class CalibrationData:
 
 
 # ----------------------------------------------------------------------------- layout
+def per_muscle_activation(option) -> frozenset:
+    """The activation parameters calibrated per muscle: all of :data:`ACTIVATION` for
+    ``"per_muscle"``, none for ``"shared"``, else the named ones (e.g. ``("shape_factor",)``)."""
+    if isinstance(option, str):
+        if option == "per_muscle":
+            return frozenset(ACTIVATION)
+        if option == "shared":
+            return frozenset()
+        raise ValueError(f"activation_parameters must be 'shared', 'per_muscle' or a sequence of {ACTIVATION}, "
+                         f"got {option!r}")
+    names = tuple(option)
+    unknown = [n for n in names if n not in ACTIVATION]
+    if unknown or not all(isinstance(n, str) for n in names):
+        raise ValueError(f"activation_parameters: unknown parameter(s) {unknown or names} (known: {ACTIVATION})")
+    return frozenset(names)
+
+
 def _layout(data: CalibrationData):
     """[(name, muscle index or None, lower, upper, initial)] of the decision variables."""
     n = len(data.muscles)
@@ -103,10 +120,10 @@ def _layout(data: CalibrationData):
     for p in PER_MUSCLE:
         lo, hi, x0 = data.bounds[p]
         out += [(p, int(j), lo, hi, x0) for j in free]
-    per = data.activation_parameters == "per_muscle"
+    per = per_muscle_activation(data.activation_parameters)
     for p in ACTIVATION:
         lo, hi, x0 = data.bounds[p]
-        out += [(p, int(j), lo, hi, x0) for j in free] if per else [(p, None, lo, hi, x0)]
+        out += [(p, int(j), lo, hi, x0) for j in free] if p in per else [(p, None, lo, hi, x0)]
     if not out or n == 0:
         raise ValueError("no parameter to calibrate")
     return out

@@ -42,7 +42,7 @@ import numpy as np
 from .. import _backends
 from ..data.timeseries import TimeSeries
 from ..errors import ChannelError, ConvergenceWarning, DataQualityWarning, ModelError
-from ._emg_driven_casadi import PARAMETER_BOUNDS, CalibrationData, TrialArrays
+from ._emg_driven_casadi import PARAMETER_BOUNDS, CalibrationData, TrialArrays, per_muscle_activation
 from ._emg_driven_physics import filter_input, neural_numpy, shape_activation
 from ._emg_driven_prepare import PreparedTrial, TrialFiles, default_mapping, prepare_trial, trial_files
 from ._emg_driven_results import (
@@ -64,6 +64,27 @@ __all__ = ["EMGDrivenModel", "EMGDrivenParameters", "CalibrationReport", "EMGDri
 #: hamstrings), the biceps femoris short head under the long head, vastus intermedius deep between
 #: the medial and lateral vasti. Chosen by cross-validation on GC5-PS (docs/emg_driven.md).
 SYNERGISTS = {"semiten": "semimem", "bfsh": "bflh", "vasint": "vaslat"}
+
+#: Joins the channels of a muscle driven by several synergists (``synergists={"vasint_l":
+#: ("vasmed_l", "vaslat_l")}``) into one channel name, e.g. ``"vasmed+vaslat"``: its excitation is
+#: the mean of the parts' normalized envelopes (each divided by its own peak).
+CHANNEL_JOIN = "+"
+
+
+def _channel_parts(channel: str) -> tuple:
+    """The recorded channels of a (possibly combined) channel name."""
+    return tuple(channel.split(CHANNEL_JOIN))
+
+
+def _unique_parts(channels) -> list:
+    return list(dict.fromkeys(part for ch in channels for part in _channel_parts(ch)))
+
+
+def _normalized_envelope(envelopes: TimeSeries, channel: str, peaks: Mapping[str, float]) -> np.ndarray:
+    """Envelope of ``channel`` divided by its peak, shape (n_samples,), 1; a combined channel
+    ("a+b") gives the mean of its parts' normalized envelopes."""
+    parts = _channel_parts(channel)
+    return np.mean([envelopes.channel(c) / peaks[c] for c in parts], axis=0)
 
 
 
@@ -96,9 +117,10 @@ class EMGDrivenModel:
         the moment the EMG-driven muscles leave (min squared tracking error + ``hybrid_weight``
         Σa², 0 <= a <= 1, per frame), in calibration and prediction (CEINMS hybrid mode).
         Without it they are left out of the model.
-    activation_parameters : {"shared", "per_muscle"}, default "shared"
+    activation_parameters : {"shared", "per_muscle"} or sequence of str, default "shared"
         Whether γ₁, γ₂, A and γ are one set for all muscles or one per muscle (for d see
-        ``delay_mode``).
+        ``delay_mode``); a sequence names those calibrated per muscle, the others shared
+        (e.g. ``("shape_factor",)``: A per muscle).
     delays : sequence of int, default (10, 20, 30, 40)
         Delay grid in EMG samples (the paper's range 10-40).
     delay_mode : {"shared", "per_muscle"}, default "shared"
@@ -136,7 +158,9 @@ class EMGDrivenModel:
         each with its own calibrated parameters (c, B, length scales). ``"auto"``:
         :data:`SYNERGISTS` (semiten <- semimem, bfsh <- bflh, vasint <- vaslat of ``side``) for the
         muscles the model has, the mapping lacks and whose synergist is mapped; None: off; a
-        mapping names the pairs (model names, e.g. ``{"semiten_l": "semimem_l"}``).
+        mapping names the pairs (model names, e.g. ``{"semiten_l": "semimem_l"}``); a tuple of
+        synergists (``{"vasint_l": ("vasmed_l", "vaslat_l")}``) drives the muscle by the mean of
+        their normalized envelopes (channel name ``"vasmed+vaslat"``, see :data:`CHANNEL_JOIN`).
         Chosen by leave-one-trial-out cross-validation on GC5-PS (docs/emg_driven.md).
     regularization : float or mapping parameter -> float, default 0
         Weight w of a quadratic penalty ``w Σ ((x - x₀) / (upper - lower))²`` toward the initial
@@ -182,8 +206,13 @@ class EMGDrivenModel:
     def _check_options(self):
         if self.side not in ("l", "r"):
             raise ValueError(f"side must be 'l' or 'r', got {self.side!r}")
-        if self.activation_parameters not in ("shared", "per_muscle"):
-            raise ValueError(f"activation_parameters must be 'shared' or 'per_muscle', got {self.activation_parameters!r}")
+        if isinstance(self.activation_parameters, str):
+            per_muscle_activation(self.activation_parameters)  # ValueError for an unknown mode
+        elif isinstance(self.activation_parameters, Sequence):
+            per_muscle_activation(self.activation_parameters)
+        else:
+            raise TypeError(f"activation_parameters must be 'shared', 'per_muscle' or a sequence of parameter names, "
+                            f"got {type(self.activation_parameters).__name__}")
         if self.delay_mode not in ("shared", "per_muscle"):
             raise ValueError(f"delay_mode must be 'shared' or 'per_muscle', got {self.delay_mode!r}")
         if self.hessian not in ("gauss-newton", "limited-memory"):
@@ -259,14 +288,16 @@ class EMGDrivenModel:
             absent = [mu for mu in mapping if mu not in names]
             if absent:
                 raise ModelError(f"mapping names muscles that model {m.name!r} lacks: {absent}")
-        mapping = {mu: ch for mu, ch in mapping.items() if ch not in set(self.exclude_channels)}
+        mapping = {mu: ch for mu, ch in mapping.items()
+                   if not set(_channel_parts(ch)) & set(self.exclude_channels)}
         for target, source in self._synergist_pairs(m).items():
-            if target not in mapping and source in mapping:
-                mapping[target] = mapping[source]
+            sources = (source,) if isinstance(source, str) else tuple(source)
+            if target not in mapping and all(s in mapping for s in sources):
+                mapping[target] = CHANNEL_JOIN.join(dict.fromkeys(mapping[s] for s in sources))
         return mapping
 
     def _synergist_pairs(self, m) -> dict:
-        """Target muscle -> recorded synergist (model names) from ``synergists``."""
+        """Target muscle -> recorded synergist, or tuple of synergists (model names), from ``synergists``."""
         s = self.synergists
         if s is None:
             return {}
@@ -278,10 +309,20 @@ class EMGDrivenModel:
             return {t: src for t, src in pairs.items() if t in names and src in names}
         if not isinstance(s, Mapping):
             raise TypeError(f"synergists must be 'auto', None or a mapping muscle -> muscle, got {type(s).__name__}")
-        absent = sorted(mu for pair in s.items() for mu in pair if mu not in names)
+        out = {}
+        for target, source in s.items():
+            if isinstance(source, str):
+                out[target] = source
+            elif isinstance(source, Sequence) and source and all(isinstance(x, str) for x in source):
+                out[target] = tuple(source)
+            else:
+                raise TypeError(f"synergists[{target!r}] must be a muscle name or a sequence of muscle names, "
+                                f"got {source!r}")
+        absent = sorted({mu for t, src in out.items() for mu in ((t,) + ((src,) if isinstance(src, str) else src))
+                         if mu not in names})
         if absent:
             raise ModelError(f"synergists names muscles that model {m.name!r} lacks: {absent}")
-        return dict(s)
+        return out
 
     # ------------------------------------------------------------------ fit
     def fit(self, calibration_trials) -> "EMGDrivenModel":
@@ -302,6 +343,8 @@ class EMGDrivenModel:
         from ._emg_driven_casadi import calibrate
 
         bounds = self._check_options()
+        activation_mode = (self.activation_parameters if isinstance(self.activation_parameters, str)
+                           else tuple(self.activation_parameters))
         trials = list(calibration_trials) if not isinstance(calibration_trials, (str, Path)) else [calibration_trials]
         if not trials:
             raise ValueError("fit needs at least one calibration trial")
@@ -315,7 +358,7 @@ class EMGDrivenModel:
 
         first = read_c3d(files[0].c3d)
         mapping = self._resolve_mapping(m, first.emg.labels if first.emg is not None else ())
-        channels = tuple(dict.fromkeys(mapping.values()))
+        channels = tuple(_unique_parts(mapping.values()))  # recorded channels (combined ones split)
         candidates = []
         if self.hybrid:  # muscles without EMG that may span the coordinates
             candidates = [mu for mu in m.muscle_names if mu.endswith(f"_{self.side}")] or list(m.muscle_names)
@@ -341,18 +384,23 @@ class EMGDrivenModel:
         excluded = {}
         for p in prepared:
             for mu, ch in mapping.items():
-                q = p.quality.get(ch, "ok")
-                if q != "ok" and mu not in excluded:
-                    excluded[mu] = f"channel {ch!r} is {q} in trial {p.name}"
+                for part in _channel_parts(ch):
+                    q = p.quality.get(part, "ok")
+                    if q != "ok" and mu not in excluded:
+                        excluded[mu] = f"channel {part!r} is {q} in trial {p.name}"
         for mu, why in excluded.items():
             warnings.warn(f"EMG-driven: muscle {mu!r} excluded: {why}", DataQualityWarning, stacklevel=2)
         muscles = tuple(mu for mu in mapping if mu not in excluded)
-        synergists = {t: src for t, src in self._synergist_pairs(m).items()
-                      if t in muscles and src in mapping and mapping[t] == mapping[src]}
+        synergists = {}
+        for t, src in self._synergist_pairs(m).items():
+            sources = (src,) if isinstance(src, str) else tuple(src)
+            if t in muscles and all(x in mapping for x in sources) and \
+                    mapping[t] == CHANNEL_JOIN.join(dict.fromkeys(mapping[x] for x in sources)):
+                synergists[t] = src if isinstance(src, str) else list(src)
         if not muscles:
             raise ValueError(f"no usable EMG-driven muscle left (excluded: {excluded})")
         mus_channels = tuple(mapping[mu] for mu in muscles)
-        peaks = {ch: float(max(np.max(p.envelopes.channel(ch)) for p in prepared)) for ch in set(mus_channels)}
+        peaks = {ch: float(max(np.max(p.envelopes.channel(ch)) for p in prepared)) for ch in _unique_parts(mus_channels)}
         from ..model.muscle_parameters import read_muscle_parameters
 
         allp = read_muscle_parameters(m)
@@ -374,7 +422,7 @@ class EMGDrivenModel:
             max_isometric_force=mp.max_isometric_force, optimal_fiber_length=mp.optimal_fiber_length,
             tendon_slack_length=mp.tendon_slack_length, pennation_angle_at_optimal=mp.pennation_angle_at_optimal,
             max_contraction_velocity=mp.max_contraction_velocity, identifiable=span,
-            activation_parameters=self.activation_parameters, delays=tuple(int(x) for x in self.delays),
+            activation_parameters=activation_mode, delays=tuple(int(x) for x in self.delays),
             delay_mode=self.delay_mode,
             n_starts=int(self.n_starts), seed=int(self.seed), max_iterations=int(self.max_iterations),
             hessian=self.hessian, bounds=bounds, unmeasured=unmeasured,
@@ -398,7 +446,7 @@ class EMGDrivenModel:
                           ConvergenceWarning, stacklevel=2)
         options = {"envelope": self.envelope if isinstance(self.envelope, str) else repr(self.envelope),
                    "lowpass_hz": self.lowpass, "side": self.side, "hybrid": bool(self.hybrid),
-                   "hybrid_weight": float(self.hybrid_weight), "activation_parameters": self.activation_parameters,
+                   "hybrid_weight": float(self.hybrid_weight), "activation_parameters": activation_mode if isinstance(activation_mode, str) else list(activation_mode),
                    "delay_mode": self.delay_mode, "normalization": self.normalization, "synergists": synergists,
                    "regularization": self._regularization_weights(),
                    "flat_fraction": self.flat_fraction, "saturation_fraction": self.saturation_fraction,
@@ -451,7 +499,7 @@ class EMGDrivenModel:
         (``"trial_peak"``) the trial's own envelope peaks."""
         if normalization != "trial_peak":
             return dict(calibration_peaks)
-        out = {ch: float(np.max(p.envelopes.channel(ch))) for ch in set(channels)}
+        out = {ch: float(np.max(p.envelopes.channel(ch))) for ch in _unique_parts(channels)}
         zero = sorted(ch for ch, v in out.items() if not v > 0)
         if zero:
             raise ChannelError(f"trial {p.name}: EMG envelope of channel(s) {zero} is zero throughout; "
@@ -462,7 +510,7 @@ class EMGDrivenModel:
     def _trial_arrays(p: PreparedTrial, muscles, channels, peaks, unmeasured) -> TrialArrays:
         idx = {mu: i for i, mu in enumerate(p.muscles)}
         cols = [idx[mu] for mu in muscles]
-        emg = np.column_stack([p.envelopes.channel(ch) / peaks[ch] for ch in channels])
+        emg = np.column_stack([_normalized_envelope(p.envelopes, ch, peaks) for ch in channels])
         fi, fw = p.frame_positions()
         ucols = [idx[mu] for mu in unmeasured]
         return TrialArrays(
@@ -509,7 +557,7 @@ class EMGDrivenModel:
         else:
             m = self._model()
             muscles = list(dict.fromkeys(list(P.muscles) + list(P.unmeasured.get("names", []))))
-            p = prepare_trial(m, _as_files(trial), coordinates=P.coordinates, muscles=muscles, channels=list(dict.fromkeys(P.channels)),
+            p = prepare_trial(m, _as_files(trial), coordinates=P.coordinates, muscles=muscles, channels=_unique_parts(P.channels),
                               envelope=P.options.get("envelope", "hp30_lp6_o4"), lowpass=P.options.get("lowpass_hz", 6.0),
                               flat_fraction=P.options.get("flat_fraction", 0.02),
                               saturation_fraction=P.options.get("saturation_fraction", 0.01))
@@ -522,10 +570,10 @@ class EMGDrivenModel:
         if abs(p.emg_rate - P.emg_rate) > 1e-6 * P.emg_rate:
             raise ValueError(f"trial {p.name}: EMG at {p.emg_rate:g} Hz but the model was calibrated at "
                              f"{P.emg_rate:g} Hz (the delay is in samples)")
-        missing = [ch for ch in P.channels if ch not in p.envelopes.labels]
+        missing = [ch for ch in _unique_parts(P.channels) if ch not in p.envelopes.labels]
         if missing:
             raise ChannelError(f"trial {p.name}: EMG channel(s) {missing} of the calibrated muscles are missing")
-        bad = {ch: q for ch, q in p.quality.items() if q != "ok" and ch in P.channels}
+        bad = {ch: q for ch, q in p.quality.items() if q != "ok" and ch in _unique_parts(P.channels)}
         if bad:
             warnings.warn(f"trial {p.name}: channels {bad} look unusable; their muscles are still driven by them",
                           DataQualityWarning, stacklevel=3)
@@ -540,7 +588,7 @@ class EMGDrivenModel:
             raise ValueError(f"trial {p.name}: kinematics at {rate:g} Hz but the neural filter was calibrated on "
                              f"a {expected:g} Hz grid (resample the kinematics)")
         peaks = self._peaks(p, P.channels, P.emg_peaks, P.options.get("normalization", "calibration_peak"))
-        emg = np.column_stack([p.envelopes.channel(ch) / peaks[ch] for ch in P.channels])
+        emg = np.column_stack([_normalized_envelope(p.envelopes, ch, peaks) for ch in P.channels])
         fi, fw = p.frame_positions()
         e, n_warm = filter_input(emg, fi, fw, P.muscle_delay_samples)
         u = neural_numpy(e * P.coefficient, P.gamma1, P.gamma2, 0)[n_warm:]
