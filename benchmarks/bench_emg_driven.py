@@ -2,8 +2,8 @@
 
 Run:  python benchmarks/bench_emg_driven.py [--runs 1] [--hybrid] [--no-synergists]
 
-Calibrates the default model (15 EMG muscles and semiten, bfsh, vasint driven by the semimem,
-bifeml, vaslat channels; left knee, delays 10/20/30/40 samples, 3 starts) on ss1, ss3, ss8 and
+Calibrates the default model (15 EMG muscles and semiten, bfsh driven by the semimem, bifeml
+channels, vasint by the mean of the vasmed and vaslat envelopes; left knee, delays 10/20/30/40 samples, 3 starts) on ss1, ss3, ss8 and
 predicts ss9, ss11. Prints, separately:
 * the OpenSim-side preparation (C3D, envelopes, inverse dynamics, musculotendon geometry) of the
   three calibration trials;

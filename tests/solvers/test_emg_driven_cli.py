@@ -40,9 +40,9 @@ def test_calibrate_writes_parameters_and_report(cli_run):
     assert len(p["muscles"]) == len(p["channels"]) == len(p["coefficient"]) == 18
     channel_of = dict(zip(p["muscles"], p["channels"]))
     assert {mu: channel_of[mu] for mu in ("semiten_l", "bfsh_l", "vasint_l")} == {
-        "semiten_l": "semimem", "bfsh_l": "bifeml", "vasint_l": "vaslat"}
+        "semiten_l": "semimem", "bfsh_l": "bifeml", "vasint_l": "vasmed+vaslat"}
     assert payload["calibration_report"]["synergists"] == {"semiten_l": "semimem_l", "bfsh_l": "bflh_l",
-                                                           "vasint_l": "vaslat_l"}
+                                                           "vasint_l": ["vasmed_l", "vaslat_l"]}
     assert "calibration_report" in payload and "at_bounds" in payload["calibration_report"]
     assert params.with_suffix(".report.md").read_text().startswith("## EMG-driven calibration")
 

@@ -109,7 +109,7 @@ RECORDED = {"semimem_l": "semimem", "bflh_l": "bifeml", "vaslat_l": "vaslat", "v
 
 def test_auto_synergists_drive_unrecorded_muscles_from_the_neighbour_channel():
     got = EMGDrivenModel("unused.osim", mapping=RECORDED)._resolve_mapping(_StubModel(), ())
-    assert got == dict(RECORDED, semiten_l="semimem", bfsh_l="bifeml", vasint_l="vaslat")
+    assert got == dict(RECORDED, semiten_l="semimem", bfsh_l="bifeml", vasint_l="vasmed+vaslat")
     # a muscle with its own channel keeps it; a synergist without EMG gives nothing
     own = EMGDrivenModel("unused.osim", mapping={"semiten_l": "semimem", "vasint_l": "vasmed", "bflh_l": "bifeml"})
     assert own._resolve_mapping(_StubModel(), ()) == {"semiten_l": "semimem", "vasint_l": "vasmed", "bflh_l": "bifeml",
@@ -140,10 +140,13 @@ def test_synergists_validation():
 def test_synergist_of_several_muscles_is_driven_by_their_joined_channel():
     multi = EMGDrivenModel("unused.osim", mapping=RECORDED, synergists={"vasint_l": ("vasmed_l", "vaslat_l")})
     assert multi._resolve_mapping(_StubModel(), ()) == dict(RECORDED, vasint_l="vasmed+vaslat")
-    # excluding one of the parts removes the combined muscle with it
+    # an excluded (or unrecorded) part leaves the mean of the others; all excluded: not driven
     ex = EMGDrivenModel("unused.osim", mapping=RECORDED, synergists={"vasint_l": ("vasmed_l", "vaslat_l")},
                         exclude_channels=["vasmed"])
-    assert "vasint_l" not in ex._resolve_mapping(_StubModel(), ())
+    assert ex._resolve_mapping(_StubModel(), ())["vasint_l"] == "vaslat"
+    ex2 = EMGDrivenModel("unused.osim", mapping=RECORDED, synergists={"vasint_l": ("vasmed_l", "vaslat_l")},
+                         exclude_channels=["vasmed", "vaslat"])
+    assert "vasint_l" not in ex2._resolve_mapping(_StubModel(), ())
     with pytest.raises(ModelError, match="not_a_muscle"):
         EMGDrivenModel("unused.osim", mapping=RECORDED, synergists={"vasint_l": ("vasmed_l", "not_a_muscle")}
                        )._resolve_mapping(_StubModel(), ())

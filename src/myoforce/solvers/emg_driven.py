@@ -59,11 +59,12 @@ __all__ = ["EMGDrivenModel", "EMGDrivenParameters", "CalibrationReport", "EMGDri
 
 
 #: Muscles usually recorded without surface EMG (deep, or sharing a site with a recorded muscle)
-#: -> the recorded synergist whose channel drives them (Rajagopal 2015 stems; side suffix added).
-#: Anatomical neighbours with the same action: semitendinosus next to semimembranosus (medial
-#: hamstrings), the biceps femoris short head under the long head, vastus intermedius deep between
-#: the medial and lateral vasti. Chosen by cross-validation on GC5-PS (docs/emg_driven.md).
-SYNERGISTS = {"semiten": "semimem", "bfsh": "bflh", "vasint": "vaslat"}
+#: -> the recorded synergist(s) whose channel drives them (Rajagopal 2015 stems; side suffix
+#: added; a tuple: the mean of their normalized envelopes). Anatomical neighbours with the same
+#: action: semitendinosus next to semimembranosus (medial hamstrings), the biceps femoris short
+#: head under the long head, vastus intermedius deep between the medial and lateral vasti (driven
+#: by both). Chosen by cross-validation on GC5-PS (docs/emg_driven.md).
+SYNERGISTS = {"semiten": "semimem", "bfsh": "bflh", "vasint": ("vasmed", "vaslat")}
 
 #: Joins the channels of a muscle driven by several synergists (``synergists={"vasint_l":
 #: ("vasmed_l", "vaslat_l")}``) into one channel name, e.g. ``"vasmed+vaslat"``: its excitation is
@@ -153,14 +154,15 @@ class EMGDrivenModel:
         The envelope divisor ŝ = s / s_peak: the channel's peak over all calibration trials
         (stored in ``params_.emg_peaks`` and reused in ``predict``), or each trial's own peak
         (no reference across trials: c then absorbs the within-trial amplitude; docs/emg_driven.md).
-    synergists : "auto", None or mapping muscle -> muscle, default "auto"
+    synergists : "auto", None or mapping muscle -> muscle or tuple of muscles, default "auto"
         Muscles without an EMG channel of their own driven by the channel of a recorded synergist,
         each with its own calibrated parameters (c, B, length scales). ``"auto"``:
-        :data:`SYNERGISTS` (semiten <- semimem, bfsh <- bflh, vasint <- vaslat of ``side``) for the
-        muscles the model has, the mapping lacks and whose synergist is mapped; None: off; a
-        mapping names the pairs (model names, e.g. ``{"semiten_l": "semimem_l"}``); a tuple of
-        synergists (``{"vasint_l": ("vasmed_l", "vaslat_l")}``) drives the muscle by the mean of
-        their normalized envelopes (channel name ``"vasmed+vaslat"``, see :data:`CHANNEL_JOIN`).
+        :data:`SYNERGISTS` (semiten <- semimem, bfsh <- bflh, vasint <- mean of vasmed and vaslat,
+        of ``side``) for the muscles the model has, the mapping lacks and whose synergist is mapped;
+        None: off; a mapping names the pairs (model names, e.g. ``{"semiten_l": "semimem_l"}``); a
+        tuple of synergists (``{"vasint_l": ("vasmed_l", "vaslat_l")}``) drives the muscle by the mean of
+        the normalized envelopes of those that are mapped (channel name ``"vasmed+vaslat"``, see
+        :data:`CHANNEL_JOIN`); a flat or saturated part excludes the muscle.
         Chosen by leave-one-trial-out cross-validation on GC5-PS (docs/emg_driven.md).
     regularization : float or mapping parameter -> float, default 0
         Weight w of a quadratic penalty ``w Σ ((x - x₀) / (upper - lower))²`` toward the initial
@@ -291,9 +293,10 @@ class EMGDrivenModel:
         mapping = {mu: ch for mu, ch in mapping.items()
                    if not set(_channel_parts(ch)) & set(self.exclude_channels)}
         for target, source in self._synergist_pairs(m).items():
-            sources = (source,) if isinstance(source, str) else tuple(source)
-            if target not in mapping and all(s in mapping for s in sources):
-                mapping[target] = CHANNEL_JOIN.join(dict.fromkeys(mapping[s] for s in sources))
+            # several synergists: the mean of those that are mapped (all of them when recorded)
+            sources = [x for x in ((source,) if isinstance(source, str) else source) if x in mapping]
+            if target not in mapping and sources:
+                mapping[target] = CHANNEL_JOIN.join(dict.fromkeys(mapping[x] for x in sources))
         return mapping
 
     def _synergist_pairs(self, m) -> dict:
@@ -305,8 +308,17 @@ class EMGDrivenModel:
         if isinstance(s, str):
             if s != "auto":
                 raise ValueError(f"synergists must be 'auto', None or a mapping muscle -> muscle, got {s!r}")
-            pairs = {f"{t}_{self.side}": f"{src}_{self.side}" for t, src in SYNERGISTS.items()}
-            return {t: src for t, src in pairs.items() if t in names and src in names}
+            out = {}
+            for t, src in SYNERGISTS.items():
+                t = f"{t}_{self.side}"
+                if isinstance(src, str):
+                    if f"{src}_{self.side}" in names:
+                        out[t] = f"{src}_{self.side}"
+                else:
+                    present = tuple(f"{x}_{self.side}" for x in src if f"{x}_{self.side}" in names)
+                    if present:
+                        out[t] = present
+            return {t: src for t, src in out.items() if t in names}
         if not isinstance(s, Mapping):
             raise TypeError(f"synergists must be 'auto', None or a mapping muscle -> muscle, got {type(s).__name__}")
         out = {}
@@ -393,10 +405,9 @@ class EMGDrivenModel:
         muscles = tuple(mu for mu in mapping if mu not in excluded)
         synergists = {}
         for t, src in self._synergist_pairs(m).items():
-            sources = (src,) if isinstance(src, str) else tuple(src)
-            if t in muscles and all(x in mapping for x in sources) and \
-                    mapping[t] == CHANNEL_JOIN.join(dict.fromkeys(mapping[x] for x in sources)):
-                synergists[t] = src if isinstance(src, str) else list(src)
+            sources = [x for x in ((src,) if isinstance(src, str) else src) if x in mapping]
+            if t in muscles and sources and mapping[t] == CHANNEL_JOIN.join(dict.fromkeys(mapping[x] for x in sources)):
+                synergists[t] = sources[0] if isinstance(src, str) else sources
         if not muscles:
             raise ValueError(f"no usable EMG-driven muscle left (excluded: {excluded})")
         mus_channels = tuple(mapping[mu] for mu in muscles)
