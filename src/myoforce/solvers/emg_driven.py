@@ -411,7 +411,8 @@ class EMGDrivenModel:
         if not muscles:
             raise ValueError(f"no usable EMG-driven muscle left (excluded: {excluded})")
         mus_channels = tuple(mapping[mu] for mu in muscles)
-        peaks = {ch: float(max(np.max(p.envelopes.channel(ch)) for p in prepared)) for ch in _unique_parts(mus_channels)}
+        peaks = {ch: float(max(np.max(p.envelopes.channel(ch)) for p in prepared))
+                 for ch in _unique_parts(mus_channels)}
         from ..model.muscle_parameters import read_muscle_parameters
 
         allp = read_muscle_parameters(m)
@@ -457,7 +458,8 @@ class EMGDrivenModel:
                           ConvergenceWarning, stacklevel=2)
         options = {"envelope": self.envelope if isinstance(self.envelope, str) else repr(self.envelope),
                    "lowpass_hz": self.lowpass, "side": self.side, "hybrid": bool(self.hybrid),
-                   "hybrid_weight": float(self.hybrid_weight), "activation_parameters": activation_mode if isinstance(activation_mode, str) else list(activation_mode),
+                   "hybrid_weight": float(self.hybrid_weight), "activation_parameters":
+                       activation_mode if isinstance(activation_mode, str) else list(activation_mode),
                    "delay_mode": self.delay_mode, "normalization": self.normalization, "synergists": synergists,
                    "regularization": self._regularization_weights(),
                    "flat_fraction": self.flat_fraction, "saturation_fraction": self.saturation_fraction,
@@ -568,7 +570,8 @@ class EMGDrivenModel:
         else:
             m = self._model()
             muscles = list(dict.fromkeys(list(P.muscles) + list(P.unmeasured.get("names", []))))
-            p = prepare_trial(m, _as_files(trial), coordinates=P.coordinates, muscles=muscles, channels=_unique_parts(P.channels),
+            p = prepare_trial(m, _as_files(trial), coordinates=P.coordinates, muscles=muscles,
+                              channels=_unique_parts(P.channels),
                               envelope=P.options.get("envelope", "hp30_lp6_o4"), lowpass=P.options.get("lowpass_hz", 6.0),
                               flat_fraction=P.options.get("flat_fraction", 0.02),
                               saturation_fraction=P.options.get("saturation_fraction", 0.01))
