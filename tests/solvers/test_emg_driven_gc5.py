@@ -53,7 +53,7 @@ def test_flat_gracilis_is_excluded_and_non_knee_muscles_flagged(gc5):
     report = model.calibration_report_
     assert "grac_l" in report.excluded and "flat" in report.excluded["grac_l"]
     assert any(issubclass(w.category, DataQualityWarning) and "grac_l" in str(w.message) for w in caught)
-    # 16 channels minus the flat gracilis, + semiten/bfsh/vasint driven by semimem/bifeml/vaslat
+    # 16 channels minus the flat gracilis, + semiten/bfsh driven by semimem/bifeml, vasint by the mean of the vasti
     assert len(model.params_.muscles) == 18
     # these muscles do not cross the knee: their parameters cannot be identified from knee moments
     for mu in ("tibant_l", "perlong_l", "soleus_l", "addmagMid_l", "glmax2_l", "glmed2_l"):
@@ -88,7 +88,7 @@ def test_held_out_knee_moment_correlation(gc5):
             100 * np.sqrt(np.mean((est - ref) ** 2)) / np.max(np.abs(ref)), rel=1e-12)
 
 
-@pytest.mark.xfail(reason="issue 7 target nRMSE <= 15 % not reached on held-out trials (ss9 17.2 %, ss11 17.2 % "
+@pytest.mark.xfail(reason="issue 7 target nRMSE <= 15 % not reached on held-out trials (ss9 17.1 %, ss11 17.3 % "
                           "with synergist-driven semiten/bfsh/vasint, chosen by leave-one-trial-out CV; "
                           "18.2/17.0 % before); see docs/validation.md", strict=True)
 def test_held_out_knee_moment_nrmse_target(gc5):
@@ -152,7 +152,7 @@ def test_forward_shank_driven_by_model_moment(gc5):
 
 
 @pytest.mark.xfail(reason="issue 7 target r >= 0.95 over the whole cycle not reached with the held-out model "
-                          "moment (ss9 r 0.05, ss11 r 0.26): open loop in stance, the 6-7 N*m moment error "
+                          "moment (ss9 r 0.06, ss11 r 0.22): open loop in stance, the 6-7 N*m moment error "
                           "makes the knee diverge within 0.15 s (a constant 1 N*m offset on the ID moment "
                           "already gives 6.5 deg RMSE), while the ID moment reproduces IK (r 0.9998); "
                           "see docs/validation.md", strict=True)
