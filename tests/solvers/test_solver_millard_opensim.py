@@ -186,18 +186,23 @@ def _solve_so_opensim(g):
     return read_sto(out / "activations.sto", rotational=())
 
 
+def _activation_difference(ours, ref, muscles):
+    """RMS and largest |difference| of the activations over muscles and frames, and the worst muscle."""
+    np.testing.assert_allclose(ours.time, ref.time, atol=1e-6)
+    diff = ours.select(muscles).values - ref.select(muscles).values
+    return (float(np.sqrt(np.mean(diff ** 2))), float(np.max(np.abs(diff))),
+            muscles[int(np.argmax(np.abs(diff).max(axis=0)))])
+
+
 def test_so_opensim_millard_reproduces_opensim(gait2392_millard):
     g = gait2392_millard
     ours = _solve_so_opensim(g)
     ref = g["ref"]
     muscles = [x for x in ref.labels if x not in RESIDUALS]
     assert len(muscles) == 92 and ref.n_frames == 20
-    np.testing.assert_allclose(ours.time, ref.time, atol=1e-6)
-    diff = ours.select(muscles).values - ref.select(muscles).values
-    rms = float(np.sqrt(np.mean(diff ** 2)))
-    worst = float(np.max(np.abs(diff)))
+    rms, worst, name = _activation_difference(ours, ref, muscles)
     print(f"\nMillard gait2392, 20 frames x 92 muscles: activation RMS {rms:.5f}, max |diff| {worst:.5f} "
-          f"({muscles[int(np.argmax(np.abs(diff).max(axis=0)))]})")
+          f"({name})")
     # acceptance of issue 5: RMS <= 0.02 over all muscles and frames, per-muscle max <= 0.1.
     # IPOPT in OpenSim stops at a convergence tolerance of 1e-4 and stays strictly inside the
     # lower bound 0.01, so agreement to ~1e-2 is what is possible; observed RMS 8e-4, max 6e-3
@@ -309,12 +314,9 @@ def test_so_opensim_gc5_reproduces_opensim(gc5_so):
     ref = g["ref"]
     muscles = list(g["muscles"])
     assert len(muscles) == 80 and ref.n_frames == 20
-    np.testing.assert_allclose(ours.time, ref.time, atol=1e-6)
-    diff = ours.select(muscles).values - ref.select(muscles).values
-    rms = float(np.sqrt(np.mean(diff ** 2)))
-    worst = float(np.max(np.abs(diff)))
+    rms, worst, name = _activation_difference(ours, ref, muscles)
     print(f"\nGC5 ss1, 20 frames x 80 muscles: activation RMS {rms:.5f}, max |diff| {worst:.5f} "
-          f"({muscles[int(np.argmax(np.abs(diff).max(axis=0)))]})")
+          f"({name})")
     # acceptance of issue 5 (RMS <= 0.02, per-muscle max <= 0.1). Observed RMS 0.0025, max 0.051
     # (soleus_r, first two frames). The muscle model is not the cause: with OpenSim's own path
     # lengths and lengthening speeds the strengths F0 agree to 1e-13 (test above). The remaining
