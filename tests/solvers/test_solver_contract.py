@@ -5,7 +5,8 @@ labels, determinism, failed frames reported rather than dropped, options stored 
 The problem: a planar two-coordinate "leg" with five muscles (one biarticular), moment arms that
 vary over 20 frames, rigid-tendon lengths near optimal (so force-length-velocity factors are
 ~1 and every method is feasible), plus one frame whose knee moment exceeds what the muscles can
-produce (infeasible without reserves).
+produce (infeasible without reserves). EMG envelopes of two muscles ride along (the EMG-tracking
+method uses them, the others ignore them).
 """
 
 from __future__ import annotations
@@ -47,7 +48,9 @@ def _problem(*, infeasible_frame=None, actuators=()):
     jm = JointMoments(TimeSeries(t, tau, tuple(f"{c}_moment" for c in COORDS), "N*m"))
     mp = MuscleParameters(NAMES, fmax, lopt, lts, np.zeros(5), np.full(5, 10.0),
                           muscle_class=("Thelen2003Muscle",) * 5)
-    return MuscleProblem(joint_moments=jm, geometry=geo, muscles=mp, actuators=actuators)
+    emg = TimeSeries(t, np.column_stack([0.5 + 0.4 * s, 0.5 + 0.4 * np.cos(2 * np.pi * t / (N * DT))]),
+                     ("hip_flexor", "knee_extensor"), "1")
+    return MuscleProblem(joint_moments=jm, geometry=geo, muscles=mp, actuators=actuators, emg=emg)
 
 
 METHODS = available_methods()
@@ -59,8 +62,10 @@ EQUALITY = [m for m in METHODS if m not in TRACKING]
 def test_solver_registry_lists_all_names():
     from myoforce.solvers import SOLVERS
 
-    assert set(SOLVERS) == {"so-I", "so-II", "so-III", "so-IV", "so-opensim", "phy1", "phy2", "phy3", "synergy"}
-    assert {"so-I", "so-II", "so-III", "so-IV", "so-opensim", "phy2", "phy3", "synergy"} <= set(METHODS)
+    assert set(SOLVERS) == {"so-I", "so-II", "so-III", "so-IV", "so-opensim", "phy1", "phy2", "phy3", "synergy",
+                            "dynamic-inverse", "dynamic-inverse-emg"}
+    assert {"so-I", "so-II", "so-III", "so-IV", "so-opensim", "phy2", "phy3", "synergy", "dynamic-inverse",
+            "dynamic-inverse-emg"} <= set(METHODS)
 
 
 @pytest.fixture(scope="module")

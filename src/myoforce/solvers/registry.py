@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 from typing import Callable
 
 from ..errors import SolverError
@@ -43,6 +44,21 @@ def _synergy(**options):
     return SynergyOptimization(**options)
 
 
+def _by_path(target: str, **preset):
+    """A factory for the class at ``"package.module:Class"``, imported on first use.
+
+    Methods of later stages (``myoforce.optimal_control``) are registered this way, like entry
+    points, so that ``solvers`` never imports them (docs/architecture.md).
+    """
+
+    def make(**options):
+        module, _, attr = target.partition(":")
+        cls = getattr(importlib.import_module(module), attr)
+        return cls(**{**preset, **options})
+
+    return make
+
+
 #: registry name -> factory taking the solver's keyword options
 SOLVERS: dict[str, Callable] = {
     "so-I": _so("force", "so-I"),
@@ -54,6 +70,10 @@ SOLVERS: dict[str, Callable] = {
     "phy2": _phy(2),
     "phy3": _phy(3),
     "synergy": _synergy,
+    # whole-trial optimal control (issue 14): MocoInverse's problem, without and with EMG tracking
+    "dynamic-inverse": _by_path("myoforce.optimal_control.dynamic_inverse:DynamicInverse", name="dynamic-inverse"),
+    "dynamic-inverse-emg": _by_path("myoforce.optimal_control.dynamic_inverse:DynamicInverse",
+                                    name="dynamic-inverse-emg", emg_tracking=True),
 }
 
 
