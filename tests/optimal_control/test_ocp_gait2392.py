@@ -30,7 +30,7 @@ from myoforce.errors import ConvergenceWarning
 N_FRAMES = 40  # a window of the walk (0.5-1.15 s at 60 Hz): the comparison is on the same frames
 
 
-def _problem(d, *, strength_scale=1.0, residuals=True):
+def _problem(d, *, strength_scale=1.0, residuals=True, n_frames=N_FRAMES):
     from myoforce.data import JointMoments
     from myoforce.model.geometry import musculotendon_geometry
     from myoforce.model.id import floating_base_coordinates, inverse_dynamics, read_kinematics
@@ -45,7 +45,7 @@ def _problem(d, *, strength_scale=1.0, residuals=True):
         jm = inverse_dynamics(model, kin, grf=d / "subject01_walk1_grf.mot",
                               external_loads_xml=d / "subject01_walk1_grf.xml", lowpass=6.0)
         geo = musculotendon_geometry(model, kin)
-    keep = slice(0, N_FRAMES)
+    keep = slice(0, n_frames)
     from myoforce.data import Kinematics, MusculotendonGeometry, TimeSeries
 
     def cut(ts: TimeSeries) -> TimeSeries:
@@ -91,7 +91,8 @@ def test_ocp_gait2392_special_case_equals_so_opensim(gait):
 def test_ocp_gait2392_too_weak_model_fails_loudly(gait):
     from myoforce.solvers import make_solver
 
-    problem = _problem(gait, strength_scale=0.05, residuals=False)
+    # 12 frames (0.18 s): IPOPT needs ~60 iterations to declare the strict problem infeasible
+    problem = _problem(gait, strength_scale=0.05, residuals=False, n_frames=12)
     with pytest.warns(ConvergenceWarning, match="frames failed"):
         sol = make_solver("dynamic-inverse", tendon="rigid", max_iterations=200).solve(problem)
     ocp = sol.details["ocp"]

@@ -27,3 +27,18 @@ __all__ = [
     "solve_tracking", "tracking_metrics",
 ]
 # --- end of the full-dynamics layer
+
+# --- muscle redundancy by direct collocation (issue 14): problem, transcription, solution, methods
+from .dynamic_inverse import DynamicInverse
+from .mesh import Mesh, mesh_from_frames, mesh_from_interval
+from .nlp import solve_ocp
+from .problem import (ActuatorSet, CostWeights, InitialGuess, IpoptSettings, MuscleRedundancyOCP, ParameterSpec,
+                      PhaseData)
+from .solution import OptimalControlSolution, PhaseSolution, build_solution
+
+__all__ += [
+    "DynamicInverse", "Mesh", "mesh_from_frames", "mesh_from_interval", "solve_ocp", "ActuatorSet", "CostWeights",
+    "InitialGuess", "IpoptSettings", "MuscleRedundancyOCP", "ParameterSpec", "PhaseData",
+    "OptimalControlSolution", "PhaseSolution", "build_solution",
+]
+# --- end of the muscle-redundancy block

@@ -329,9 +329,10 @@ class DynamicInverse:
         t1 = _time.perf_counter()
         result = call_with_casadi(solve_ocp, ocp)
         t2 = _time.perf_counter()
-        sol = build_solution(ocp, result, moment_tolerance=float(o["constraint_tolerance"]),
-                             timing={"setup": t1 - t0, "worker": t2 - t1, **{
-                                 f"nlp_{k}": v for k, v in result["strict"]["timing"].items()}})
+        timing = {f"nlp_{k}": v for k, v in result["strict"]["timing"].items()}
+        if result["relaxed"] is not None:
+            timing.update({f"nlp_relaxed_{k}": v for k, v in result["relaxed"]["timing"].items()})
+        sol = build_solution(ocp, result, moment_tolerance=float(o["constraint_tolerance"]), timing=timing)
         return self._muscle_solution(sol, ocp, prep, t0, t1, t2)
 
     def _muscle_solution(self, sol, ocp, prep, t0, t1, t2) -> MuscleSolution:

@@ -225,7 +225,7 @@ def _transcribe(ocp: MuscleRedundancyOCP, *, relaxed: bool):
 
 def _solve(ocp: MuscleRedundancyOCP, *, relaxed: bool) -> dict:
     ca = import_casadi()
-    t0 = _time.perf_counter()
+    t0, c0 = _time.perf_counter(), _time.process_time()
     b, J = _transcribe(ocp, relaxed=relaxed)
     x, lbx, ubx, x0, g, lbg, ubg = b.vector()
     s = ocp.ipopt
@@ -245,9 +245,9 @@ def _solve(ocp: MuscleRedundancyOCP, *, relaxed: bool) -> dict:
         "ipopt.linear_solver": "mumps",
     }
     solver = ca.nlpsol("muscle_redundancy", "ipopt", {"x": x, "f": J, "g": g}, opts)
-    t1 = _time.perf_counter()
+    t1, c1 = _time.perf_counter(), _time.process_time()
     res = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
-    t2 = _time.perf_counter()
+    t2, c2 = _time.perf_counter(), _time.process_time()
     stats = solver.stats()
     # IPOPT may end up to bound_relax_factor (1e-8) outside the bounds: put the result back inside
     xv = np.clip(np.asarray(res["x"].full()).reshape(-1), lbx, ubx)
@@ -263,7 +263,8 @@ def _solve(ocp: MuscleRedundancyOCP, *, relaxed: bool) -> dict:
         "objective": float(res["f"]),
         "n_variables": int(x.numel()),
         "n_constraints": int(g.numel()),
-        "timing": {"build": t1 - t0, "solve": t2 - t1},
+        # wall and CPU seconds of this process (the worker): CPU is the steadier number on a busy machine
+        "timing": {"build": t1 - t0, "solve": t2 - t1, "build_cpu": c1 - c0, "solve_cpu": c2 - c1},
         "relaxed": relaxed,
     }
 
