@@ -159,9 +159,11 @@ def myoforce_problem(times, *, geometry=None, emg=False):
 
 
 def run_myoforce(method, options, *, geometry=None, emg=False):
+    """(solution, step times, total wall s, warnings, CPU s); CPU = this process's CPU time plus
+    the CasADi worker's CPU time in the NLP build and IPOPT (its other work is not counted)."""
     from myoforce.solvers import make_solver
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     problem, steps = myoforce_problem(grid_times(), geometry=geometry, emg=emg)
     t = time.perf_counter()
     with warnings.catch_warnings(record=True) as caught:
@@ -169,7 +171,8 @@ def run_myoforce(method, options, *, geometry=None, emg=False):
         solution = make_solver(method, **options).solve(problem)
     steps["solve"] = time.perf_counter() - t
     total = time.perf_counter() - t0
-    return solution, steps, total, [str(w.message) for w in caught]
+    cpu = time.process_time() - c0 + sum(v for k, v in solution.timing.items() if k.endswith("_cpu"))
+    return solution, steps, total, [str(w.message) for w in caught], cpu
 
 
 # -------------------------------------------------------------------------------------------- Moco
@@ -214,10 +217,12 @@ def run_moco(with_emg: bool):
     from myoforce.backends import import_opensim
 
     osim = import_opensim()
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     inverse = moco_inverse(osim)
     if not with_emg:
-        solution = inverse.solve().getMocoSolution()
+        # keep the MocoInverseSolution alive: getMocoSolution() returns a reference into it
+        inverse_solution = inverse.solve()
+        solution = inverse_solution.getMocoSolution()
     else:
         study = inverse.initialize()
         problem = study.updProblem()
@@ -233,9 +238,9 @@ def run_moco(with_emg: bool):
             tracking.setReferenceLabel(f"/forceset/{muscle}", channel)
         problem.addGoal(tracking)
         solution = study.solve()
-    total = time.perf_counter() - t0
-    out = _moco_arrays(solution)
-    out["total_s"] = total
+    total, cpu = time.perf_counter() - t0, time.process_time() - c0
+    out = _moco_arrays(solution)  # while the owner of `solution` is alive
+    out["total_s"], out["cpu_s"] = total, cpu
     return out
 
 
@@ -250,8 +255,9 @@ def stored_moco(name: str):
 def moco_activations(moco, muscles):
     """(time, activations (n, n_muscles), excitations (n, n_muscles)) from a run or a stored file."""
     if isinstance(moco, dict):
-        a = np.column_stack([moco["states"][:, moco["state_names"].index(f"/forceset/{m}/activation")] for m in muscles])
-        u = np.column_stack([moco["controls"][:, moco["control_names"].index(f"/forceset/{m}")] for m in muscles])
+        sn, cn = moco["state_names"], moco["control_names"]
+        a = np.column_stack([moco["states"][:, sn.index(f"/forceset/{m}/activation")] for m in muscles])
+        u = np.column_stack([moco["controls"][:, cn.index(f"/forceset/{m}")] for m in muscles])
         return moco["time"], a, u
     a = np.column_stack([moco.channel(f"/forceset/{m}/activation") for m in muscles])
     u = np.column_stack([moco.channel(f"/forceset/{m}") for m in muscles])
@@ -346,18 +352,18 @@ def main(argv=None) -> int:
     print(f"dynamic-inverse vs MocoInverse, Rajagopal walk {T0}-{T1} s, mesh {MESH_INTERVAL} s; {load()}")
 
     # --- without EMG: myoforce first (cold: worker spawned inside its time), then Moco
-    sol, steps, total, warns = run_myoforce("dynamic-inverse", MOCO_OPTIONS)
+    sol, steps, total, warns, cpu = run_myoforce("dynamic-inverse", MOCO_OPTIONS)
     muscles = list(sol.muscles)
     print("myoforce dynamic-inverse (whole solve from files):")
     for k, v in steps.items():
         _line(k, v)
-    _line("total", total, f"[{load()}]")
+    _line("total", total, f"(CPU {cpu:.2f} s, this process + worker NLP) [{load()}]")
     print(f"  IPOPT: {sol.details['ipopt_status']}, {sol.details['iterations']} iterations, objective "
           f"{sol.details['total_objective']:.4f} (Moco stored: {summary['moco_inverse']['objective']:.4f}); "
           f"{int(sol.success.sum())}/{sol.n_frames} frames solved; NLP {sol.details['n_variables']} variables, "
           f"{sol.details['n_constraints']} constraints; build {sol.timing.get('nlp_build', float('nan')):.2f} s, "
           f"IPOPT {sol.timing.get('nlp_solve', float('nan')):.2f} s")
-    report["myoforce"] = {"steps_s": steps, "total_s": total, "status": sol.details["ipopt_status"],
+    report["myoforce"] = {"steps_s": steps, "total_s": total, "cpu_s": cpu, "status": sol.details["ipopt_status"],
                           "iterations": sol.details["iterations"], "objective": sol.details["total_objective"],
                           "frames_solved": int(sol.success.sum()), "warnings": warns}
     if args.skip_moco:
@@ -369,8 +375,10 @@ def main(argv=None) -> int:
         moco = run_moco(False)
         moco_total = moco["total_s"]
         print("MocoInverse (whole solve: ModelProcessor, MocoInverse.solve()):")
-        _line("total", moco_total, f"[{load()}]")
+        _line("total", moco_total, f"(CPU {moco['cpu_s']:.2f} s, all its threads) [{load()}]")
         print(f"  {moco['status']}, {moco['iterations']} iterations, objective {moco['objective']:.4f}")
+        print(f"CPU ratio Moco / myoforce: {moco['cpu_s'] / cpu:.1f}x")
+        report["moco_cpu_s"] = moco["cpu_s"]
     tm, am, um = moco_activations(moco, muscles)
     a = sol.activations.values
     np.testing.assert_allclose(tm, sol.time, atol=1e-9)
@@ -407,7 +415,7 @@ def main(argv=None) -> int:
               + ", ".join(f"{geo.muscles[i]} {np.sqrt(np.mean(dl[:, i] ** 2)) * 1e3:.1f} mm" for i in worst_l)
               + f"), moment arms about the tracked coordinates RMS {np.sqrt(np.mean(dr ** 2)) * 1e3:.2f} mm "
               f"(max {np.max(np.abs(dr)) * 1e3:.1f} mm)")
-        sol_f, steps_f, total_f, _ = run_myoforce("dynamic-inverse", MOCO_OPTIONS, geometry=geo_fbp)
+        sol_f, steps_f, total_f, _, _ = run_myoforce("dynamic-inverse", MOCO_OPTIONS, geometry=geo_fbp)
         d_f = rms(sol_f.activations.values, am)
         print(f"myoforce on the function-based-path geometry (same geometry as Moco): activations RMS vs Moco "
               f"{d_f:.4f}, {sol_f.details['ipopt_status']}, {sol_f.details['iterations']} iterations, objective "
@@ -425,34 +433,43 @@ def main(argv=None) -> int:
         emg_map = {m: ch for m, (ch, _) in TRACKED.items()}
         fixed = {m: f for m, (_, f) in TRACKED.items()}
         runs = {}
-        for label, opts in (("fixed scales 0.77/0.87/0.37", dict(emg_scale=fixed)), ("estimated scales", {})):
-            s_e, st_e, tot_e, w_e = run_myoforce("dynamic-inverse-emg", dict(MOCO_OPTIONS, emg_map=emg_map,
-                                                                               emg_weight=50.0, **opts), emg=True)
+        variants = [("fixed scales 0.77/0.87/0.37", dict(emg_scale=fixed), None), ("estimated scales", {}, None)]
+        if not args.no_fbp_check:
+            variants.append(("fixed scales, function-based-path geometry", dict(emg_scale=fixed), geo_fbp))
+        for label, opts, geom in variants:
+            s_e, st_e, tot_e, w_e, cpu_e = run_myoforce("dynamic-inverse-emg", dict(
+                MOCO_OPTIONS, emg_map=emg_map, emg_weight=50.0, **opts), emg=True, geometry=geom)
             runs[label] = (s_e, tot_e)
-            print(f"myoforce dynamic-inverse-emg, {label}: total {tot_e:.2f} s [{load()}], "
+            print(f"myoforce dynamic-inverse-emg, {label}: total {tot_e:.2f} s (CPU {cpu_e:.2f} s) [{load()}], "
                   f"{s_e.details['ipopt_status']}, {s_e.details['iterations']} iterations, objective "
-                  f"{s_e.details['total_objective']:.4f}" + (f", scales {s_e.details['parameters']}" if not opts else ""))
+                  f"{s_e.details['total_objective']:.4f}"
+                  + (f", scales {s_e.details['parameters']}" if not opts else ""))
         if args.skip_moco_emg:
             moco_e, _ = stored_moco("MocoInverseWithEMG_solution.sto")
-            moco_e_total = summary["moco_inverse_with_emg"]["solve_s"]
-            print(f"MocoInverseWithEMG: STORED solution and timing (not run here, --skip-moco-emg): {moco_e_total:.2f} s")
+            # the summary stores the solve time only; the no-EMG run's set-up (init_s) is added
+            moco_e_total = summary["moco_inverse_with_emg"]["solve_s"] + summary["moco_inverse"]["init_s"]
+            print(f"MocoInverseWithEMG: STORED solution and timing (not run here, --skip-moco-emg): "
+                  f"{moco_e_total:.2f} s (stored solve {summary['moco_inverse_with_emg']['solve_s']:.2f} s + "
+                  f"the no-EMG run's set-up {summary['moco_inverse']['init_s']:.2f} s)")
         else:
             moco_e = run_moco(True)
             moco_e_total = moco_e["total_s"]
-            print(f"MocoInverseWithEMG (whole solve): {moco_e_total:.2f} s [{load()}], {moco_e['status']}, "
-                  f"{moco_e['iterations']} iterations, objective {moco_e['objective']:.4f}")
+            print(f"MocoInverseWithEMG (whole solve): {moco_e_total:.2f} s (CPU {moco_e['cpu_s']:.2f} s) [{load()}], "
+                  f"{moco_e['status']}, {moco_e['iterations']} iterations, objective {moco_e['objective']:.4f}")
         te, ae, ue = moco_activations(moco_e, muscles)
         r_moco_e = emg_correlations(te, ue, muscles)
         report["emg"] = {"moco_total_s": moco_e_total, "moco_stored": args.skip_moco_emg, "moco_r": r_moco_e}
         for label, (s_e, tot_e) in runs.items():
             r_e = emg_correlations(s_e.time, s_e.excitations.values, muscles)
-            print(f"with EMG tracking ({label}): ratio Moco / myoforce {moco_e_total / tot_e:.1f}x"
-                  f"{' (stored Moco time)' if args.skip_moco_emg else ''}; activations RMS vs Moco-with-EMG "
-                  f"{rms(s_e.activations.values, ae):.4f}")
+            timed = "function-based" not in label   # its geometry came precomputed: no whole-solve time
+            print(f"with EMG tracking ({label}): "
+                  + (f"ratio Moco / myoforce {moco_e_total / tot_e:.1f}x" if timed else "not timed (geometry given)")
+                  + f"{' (stored Moco time)' if args.skip_moco_emg and timed else ''}; activations RMS vs "
+                  f"Moco-with-EMG {rms(s_e.activations.values, ae):.4f}")
             report["emg"][label] = {"total_s": tot_e, "ratio": moco_e_total / tot_e, "r": r_e,
                                     "parameters": dict(s_e.details["parameters"]),
                                     "activation_rms": rms(s_e.activations.values, ae)}
-        print("Pearson r, excitations vs EMG WITH tracking (myoforce fixed | myoforce estimated | Moco"
+        print("Pearson r, excitations vs EMG WITH tracking (myoforce " + " | myoforce ".join(runs) + " | Moco"
               f"{' stored' if args.skip_moco_emg else ' this run'} | Moco without tracking):")
         for key in r_moco_e:
             vals = [report["emg"][lab]["r"][key] for lab in runs]

@@ -196,7 +196,8 @@ class DynamicInverse:
             return (), None
         emg = prep.problem.emg
         if emg is None:
-            raise ValueError(f"{o['name']}: emg_tracking needs MuscleProblem.emg (EMG envelopes on the problem's frames)")
+            raise ValueError(f"{o['name']}: emg_tracking needs MuscleProblem.emg (EMG envelopes on the problem's "
+                             "frames)")
         names = prep.muscles.names
         if o["emg_map"] is None:
             unknown = [c for c in emg.labels if c not in names]
@@ -292,7 +293,8 @@ class DynamicInverse:
         active, passive = self._strength(o, prep, groups, lmt, vmt)
         guess = static_initial_guess(
             time=grid, generalized_forces=tau, moment_arms=R, lengths=lmt, velocities=vmt, actuators=acts,
-            active_strength=active, passive_force=passive, min_activation=amin, max_activation=float(o["max_activation"]),
+            active_strength=active, passive_force=passive, min_activation=amin,
+            max_activation=float(o["max_activation"]),
             exponent=float(o["exponent"]), actuator_weight=float(o["actuator_weight"]), tendon=o["tendon"],
             curve_groups=groups, muscle_parameters=dict(max_isometric_force=mp.max_isometric_force, **_mt(mp)),
             activation_groups=act_groups)

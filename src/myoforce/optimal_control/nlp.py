@@ -6,27 +6,32 @@ Runs where CasADi can be imported: call :func:`solve_ocp` through
 Variables, per phase (n_grid collocation points, n_mesh mesh points, n_m muscles, n_a actuators):
 
 ====================  ====================  ============================================
-block                 shape                 when
+block                 points                when
 ====================  ====================  ============================================
-``activations``       (n_grid, n_m)         always (the controls without activation dynamics)
-``excitations``       (n_mesh, n_m)         activation dynamics
-``tendon_forces``     (n_grid, n_m)         elastic tendon: f̃_T in [0, 5]
-``tendon_controls``   (n_mesh, n_m)         elastic tendon: w in [-1, 1], d f̃_T/dt = 10 w
-``actuator_controls`` (n_mesh, n_a)         (n_grid, n_a) when the phase has no states
+``activations``       n_grid                always (the controls without activation dynamics)
+``excitations``       n_grid or n_mesh      activation dynamics
+``tendon_forces``     n_grid                elastic tendon: f̃_T in [0, 5]
+``tendon_controls``   n_grid                elastic tendon: w in [-1, 1], d f̃_T/dt = 10 w
+``actuator_controls`` n_grid or n_mesh      reserve and residual actuators
+``parameters``        shared by the phases  (EMG scale factors)
 ====================  ====================  ============================================
 
-plus the shared ``parameters``. Controls that are variables at mesh points take the mean of the
-interval's ends at Hermite–Simpson midpoints (:func:`.collocation.control_interpolation_matrix`).
-Without any state (rigid tendon, no activation dynamics) every variable is free at every
-collocation point, and the problem separates into one static optimization per point.
+Excitations and actuator controls are variables at mesh points only when
+``ocp.interpolate_control_midpoints`` (Hermite–Simpson, with states): they then take the mean of
+the interval's ends at midpoints (:func:`.collocation.control_interpolation_matrix`). Without any
+state (rigid tendon, no activation dynamics) every variable is free at every collocation point,
+and the problem separates into one static optimization per point.
 
-Constraints: collocation defects of the states (:func:`.collocation.defects`), the tendon
-equilibrium residual at every point (elastic), and the generalized-force equality at every
-point, each coordinate's row divided by its ``moment_scale``. All blocks are built as CasADi SX
-matrices with vectorized operations over points and muscles; the muscle moments are one sparse
-product (n_grid n_coordinates x n_grid n_muscles, the nonzero moment arms only). IPOPT gets the
-exact sparse Jacobian and Hessian of the Lagrangian (CasADi's algorithmic differentiation) and
-MUMPS.
+Each block is a CasADi MX matrix of shape (n_columns, n_points): the NLP's variables are ordered
+point by point. The muscle physics is one SX function of a point's muscle vectors (activation
+derivative, tendon equilibrium), built from :mod:`.muscle_model` and ``map``-ped over the points,
+so CasADi differentiates the small per-point function (building the Rajagopal walk's NLP takes
+~0.6 s; one SX graph of the whole NLP took 16 s). Constraints: collocation defects of the states
+(:func:`.collocation.defects`), the tendon equilibrium at every point (elastic), the initial
+activation a(t0) = u(t0) (``steady_initial_activation``) and the generalized-force equality at
+every point, each coordinate's row divided by its ``moment_scale``; the muscle moments are one
+sparse product (n_grid n_coordinates x n_grid n_muscles, the nonzero moment arms only). IPOPT
+gets the exact sparse Jacobian and Hessian of the Lagrangian and MUMPS.
 
 When the strict problem fails (IPOPT reports anything but success or acceptable success) and
 ``ipopt.relax_on_failure`` is set, the generalized-force rows get slacks s⁺, s⁻ >= 0 with the
@@ -46,6 +51,38 @@ from .muscle_model import activation_derivative, tendon_equilibrium_residual
 from .problem import NORMALIZED_TENDON_FORCE_BOUNDS, TENDON_FORCE_DERIVATIVE_SCALE, MuscleRedundancyOCP
 
 __all__ = ["solve_ocp", "CONVERGED_STATUSES"]
+
+
+class _SingleThreadedMumpsBlas:
+    """MUMPS's BLAS (the OpenBLAS bundled with the casadi wheel) single-threaded inside the block.
+
+    The KKT factorizations are many dense fronts of a few hundred rows: OpenBLAS threads add little
+    there and, on a machine whose cores are busy, spin. Measured on the Rajagopal problem under
+    load (2 cores, load average ~12): IPOPT wall time 17.7-21.2 s single-threaded against
+    26.6-34.4 s with OpenBLAS's default threads, CPU 2.9-3.1 s against 3.5-3.8 s. The previous
+    count is restored on exit; a no-op where the library is not found.
+    """
+
+    def __enter__(self):
+        import ctypes
+        import os
+
+        self._lib, self._saved = None, None
+        ca = import_casadi()
+        path = os.path.join(os.path.dirname(ca.__file__), "libcasadi-tp-openblas.so.0")
+        try:
+            lib = ctypes.CDLL(path)
+            self._saved = int(lib.openblas_get_num_threads())
+            lib.openblas_set_num_threads(1)
+            self._lib = lib
+        except (OSError, AttributeError):  # another casadi build: leave its threads alone
+            pass
+        return self
+
+    def __exit__(self, *exc):
+        if self._lib is not None:
+            self._lib.openblas_set_num_threads(self._saved)
+        return False
 
 #: IPOPT return statuses that count as converged
 CONVERGED_STATUSES = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
@@ -246,7 +283,8 @@ def _solve(ocp: MuscleRedundancyOCP, *, relaxed: bool) -> dict:
     }
     solver = ca.nlpsol("muscle_redundancy", "ipopt", {"x": x, "f": J, "g": g}, opts)
     t1, c1 = _time.perf_counter(), _time.process_time()
-    res = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+    with _SingleThreadedMumpsBlas():
+        res = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
     t2, c2 = _time.perf_counter(), _time.process_time()
     stats = solver.stats()
     # IPOPT may end up to bound_relax_factor (1e-8) outside the bounds: put the result back inside

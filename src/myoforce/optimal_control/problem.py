@@ -139,7 +139,8 @@ class PhaseData:
         n_g = self.mesh.n_grid
         n_c = len(self.coordinates)
         n_m = np.shape(self.lengths)[1] if np.ndim(self.lengths) == 2 else -1
-        object.__setattr__(self, "generalized_forces", _array(self.generalized_forces, (n_g, n_c), "generalized_forces"))
+        object.__setattr__(self, "generalized_forces",
+                           _array(self.generalized_forces, (n_g, n_c), "generalized_forces"))
         object.__setattr__(self, "moment_arms", _array(self.moment_arms, (n_g, n_m, n_c), "moment_arms"))
         object.__setattr__(self, "lengths", _array(self.lengths, (n_g, n_m), "lengths"))
         object.__setattr__(self, "velocities", _array(self.velocities, (n_g, n_m), "velocities"))

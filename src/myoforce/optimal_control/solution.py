@@ -238,7 +238,8 @@ def _phase_solution(ocp: MuscleRedundancyOCP, ph: PhaseData, variables: Mapping[
 
 
 def build_solution(ocp: MuscleRedundancyOCP, result: Mapping[str, Any], *, moment_tolerance: float,
-                   dynamics_tolerance: float = 1e-6, timing: Mapping[str, float] | None = None) -> OptimalControlSolution:
+                   dynamics_tolerance: float = 1e-6,
+                   timing: Mapping[str, float] | None = None) -> OptimalControlSolution:
     """The :class:`OptimalControlSolution` of ``result`` (the output of :func:`.nlp.solve_ocp`)."""
     strict, relaxed = result["strict"], result.get("relaxed")
     used = strict if (strict["success"] or relaxed is None) else relaxed
