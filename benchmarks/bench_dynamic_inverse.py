@@ -2,6 +2,7 @@
 
 Run:  python benchmarks/bench_dynamic_inverse.py [--skip-moco] [--skip-moco-emg] [--no-emg]
                                                  [--no-fbp-check] [--out DIR]
+      python benchmarks/bench_dynamic_inverse.py --schemes      (Hermite-Simpson vs trapezoidal)
 
 The problem is the stored MocoInverse configuration of
 ../shared/data/opensim-rajagopal-walk-emg (PROVENANCE.md, opensim-results/moco_inverse_summary.json):
@@ -327,6 +328,42 @@ def fbp_geometry(kin_times):
                                  tuple(free))
 
 
+def scheme_study() -> None:
+    """Hermite-Simpson vs trapezoidal on MocoInverse's problem (our geometry): accuracy against a 4x
+    finer Hermite-Simpson solution at Moco's 115 points, iterations and IPOPT time (docs/optimal_control.md)."""
+    from myoforce.solvers import make_solver
+
+    coarse = grid_times()
+    fine = np.linspace(T0, T1, 4 * (coarse.size - 1) + 1)     # every 4th point is one of Moco's
+    p_coarse, _ = myoforce_problem(coarse)
+    p_fine, _ = myoforce_problem(fine)
+    runs = {
+        "Hermite-Simpson, 57 intervals (115 points)": (p_coarse, dict(transcription="hermite-simpson")),
+        "trapezoidal, 114 intervals (115 points)": (p_coarse, dict(transcription="trapezoidal")),
+        "trapezoidal, 57 intervals (58 points)": (p_coarse, dict(transcription="trapezoidal",
+                                                                 mesh_interval=MESH_INTERVAL)),
+        "Hermite-Simpson, 228 intervals (457 points)": (p_fine, dict(transcription="hermite-simpson")),
+    }
+    moco, _ = stored_moco("MocoInverse_solution.sto")
+    sols = {}
+    for label, (p, kw) in runs.items():
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            sols[label] = make_solver("dynamic-inverse", **dict(MOCO_OPTIONS, **kw)).solve(p)
+    reference = sols["Hermite-Simpson, 228 intervals (457 points)"]
+    a_ref = reference.activations.values[::4]
+    _, a_moco, _ = moco_activations(moco, list(reference.muscles))
+    print(f"transcriptions on MocoInverse's problem [{load()}]:")
+    for label, s in sols.items():
+        t = s.timing
+        a = s.activations.values
+        extra = "" if a.shape[0] != a_ref.shape[0] else f", activations RMS vs 457-point HS {rms(a, a_ref):.4f}"
+        at_moco = a if a.shape[0] == a_moco.shape[0] else a[::4]
+        print(f"  {label:<44s} {s.details['iterations']:3d} iterations, objective "
+              f"{s.details['total_objective']:.5f}, IPOPT {t['nlp_solve']:.2f} s (CPU {t['nlp_solve_cpu']:.2f} s)"
+              f"{extra}, vs Moco {rms(at_moco, a_moco):.4f}")
+
+
 # ------------------------------------------------------------------------------------------- main
 def _line(label, seconds, extra=""):
     print(f"  {label:<44s} {seconds:8.2f} s {extra}")
@@ -340,6 +377,8 @@ def main(argv=None) -> int:
     ap.add_argument("--no-emg", action="store_true", help="skip the EMG-tracking part")
     ap.add_argument("--no-fbp-check", action="store_true", help="skip the function-based-path geometry check")
     ap.add_argument("--out", default="/tmp/myoforce-bench", help="folder for bench_dynamic_inverse.json")
+    ap.add_argument("--schemes", action="store_true",
+                    help="only compare Hermite-Simpson and trapezoidal (with a 4x finer reference; no Moco run)")
     args = ap.parse_args(argv)
     if not DATA.is_dir():
         print(f"dataset not found: {DATA} (set MYOFORCE_SHARED_DATA)", file=sys.stderr)
@@ -347,6 +386,9 @@ def main(argv=None) -> int:
     from myoforce.backends import import_opensim
 
     import_opensim()  # OpenSim in this process: CasADi runs in the spawned worker, as in `myoforce solve`
+    if args.schemes:
+        scheme_study()
+        return 0
     report = {"load_before": os.getloadavg()}
     summary = json.loads((STORED / "moco_inverse_summary.json").read_text())
     print(f"dynamic-inverse vs MocoInverse, Rajagopal walk {T0}-{T1} s, mesh {MESH_INTERVAL} s; {load()}")
