@@ -33,7 +33,7 @@ DATA = Path(os.environ.get("MYOFORCE_SHARED_DATA", HERE.parents[1] / "shared" / 
 
 CALIBRATION = ("ss1", "ss3", "ss8")
 ALL_COORDINATES = ("knee_angle_l", "ankle_angle_l", "hip_flexion_l")
-#: candidate -> EMGDrivenModel options (``coordinates`` among ALL_COORDINATES); docs/emg_driven.md
+#: candidate -> calibrate_emg_driven options (``coordinates`` among ALL_COORDINATES); docs/emg_driven.md
 CANDIDATES = {
     "previous_default": {"synergists": None},
     "knee_ankle": {"synergists": None, "coordinates": ["knee_angle_l", "ankle_angle_l"]},
@@ -54,13 +54,10 @@ CANDIDATES = {
 
 
 def cross_validate(names) -> None:
-    import dataclasses
-
     import numpy as np
 
     from myoforce.model.osim import as_model
-    from myoforce.solvers._emg_driven_prepare import prepare_trial, trial_files
-    from myoforce.solvers.emg_driven import EMGDrivenModel
+    from myoforce.pipeline.emg_driven import calibrate_emg_driven, predict_emg_driven, prepare_trial, trial_files
 
     unknown = [n for n in names if n not in CANDIDATES]
     if unknown:
@@ -69,13 +66,9 @@ def cross_validate(names) -> None:
     muscles = [mu for mu in model.muscle_names if mu.endswith("_l")]
     channels = ["gracilis", "semimem", "bifeml", "vasmed", "vaslat", "rf", "medgas", "latgas", "tfl", "tibant",
                 "peronl", "soleus", "addmag", "gmax", "gmed", "sartorius"]  # PROVENANCE.md
+    # prepared once with every candidate coordinate and muscle; the model reads the ones it needs
     prepared = {s: prepare_trial(model, trial_files(DATA / f"PS_ngait_og_{s}.c3d"), coordinates=ALL_COORDINATES,
                                  muscles=muscles, channels=channels) for s in CALIBRATION}
-
-    def restrict(p, coords):
-        k = [ALL_COORDINATES.index(c) for c in coords]
-        return dataclasses.replace(p, moment_arms=p.moment_arms[:, :, k], id_moments=p.id_moments[:, k],
-                                   coordinates=tuple(coords))
 
     print("candidate | " + " | ".join(f"predict {s}" for s in CALIBRATION) + " | mean knee nRMSE (%)")
     for name in names:
@@ -83,9 +76,9 @@ def cross_validate(names) -> None:
         coords = kw.pop("coordinates", ["knee_angle_l"])
         scores = []
         for test in CALIBRATION:
-            fit = EMGDrivenModel(model, coordinates=coords, **kw).fit(
-                [restrict(prepared[s], coords) for s in CALIBRATION if s != test])
-            scores.append(fit.predict(restrict(prepared[test], coords)).metrics["knee_angle_l"]["nRMSE_percent_of_peak"])
+            cal = calibrate_emg_driven(model, [prepared[s] for s in CALIBRATION if s != test], coordinates=coords, **kw)
+            pred = predict_emg_driven(cal.parameters, prepared[test], model=model)
+            scores.append(pred.metrics["knee_angle_l"]["nRMSE_percent_of_peak"])
         print(f"{name} | " + " | ".join(f"{v:.1f}" for v in scores) + f" | {np.mean(scores):.2f}", flush=True)
 
 
@@ -103,20 +96,20 @@ def main() -> None:
     if args.cv is not None:
         cross_validate(args.cv or list(CANDIDATES))
         return
-    from myoforce.solvers.emg_driven import EMGDrivenModel
+    from myoforce.model.osim import as_model
+    from myoforce.pipeline.emg_driven import calibrate_emg_driven, predict_emg_driven
 
     trials = [DATA / f"PS_ngait_og_{s}.c3d" for s in ("ss1", "ss3", "ss8")]
     print(f"load average before: {os.getloadavg()[0]:.2f} (cores: {os.cpu_count()})")
     t0 = time.perf_counter()
     options = {"hybrid": args.hybrid, "synergists": None if args.no_synergists else "auto"}
-    model = EMGDrivenModel(DATA / "model" / "GC5.osim", **options).fit(trials)
+    model = as_model(DATA / "model" / "GC5.osim")
+    cal = calibrate_emg_driven(model, trials, **options)
     first = time.perf_counter() - t0
-    r = model.calibration_report_
+    r = cal.report
     seconds = [r.seconds]
-    prepared = model.prepared_
     for _ in range(args.runs - 1):
-        m2 = EMGDrivenModel(DATA / "model" / "GC5.osim", **options).fit(prepared)
-        seconds.append(m2.calibration_report_.seconds)
+        seconds.append(calibrate_emg_driven(model, cal.prepared, **options).report.seconds)
     print(f"preparation (OpenSim side, 3 trials): {r.preparation_seconds:.1f} s")
     print(f"calibration (CasADi + IPOPT, {len(r.starts)} runs): {statistics.median(seconds):.1f} s "
           f"(median of {len(seconds)}; all {', '.join(f'{s:.1f}' for s in seconds)})")
@@ -126,7 +119,7 @@ def main() -> None:
     print(f"fit end to end (first run, incl. worker start-up): {first:.1f} s")
     print(f"calibration <= 60 s: {'yes' if statistics.median(seconds) <= 60 else 'NO'}")
     for s in ("ss9", "ss11"):
-        m = model.predict(DATA / f"PS_ngait_og_{s}.c3d").metrics["knee_angle_l"]
+        m = predict_emg_driven(cal.parameters, DATA / f"PS_ngait_og_{s}.c3d", model=model).metrics["knee_angle_l"]
         print(f"held-out {s}: R {m['R']:.3f}  ME {m['ME']:.2f} N*m  RMSE {m['RMSE']:.2f} N*m  "
               f"RMSE/BM {m['RMSE_per_body_mass']:.3f} N*m/kg  nRMSE {m['nRMSE_percent_of_peak']:.1f} %")
     print(f"load average after: {os.getloadavg()[0]:.2f}")

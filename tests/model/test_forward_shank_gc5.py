@@ -26,7 +26,7 @@ KNEE = "knee_angle_l"
 @pytest.fixture(scope="module")
 def gc5_ss9(shared_data):
     """IK filtered at 6 Hz and OpenSim ID on it, as the EMG-driven model prepares a trial
-    (solvers._emg_driven_prepare.prepare_trial), then the knee simulation's inputs."""
+    (pipeline.emg_driven.prepare_trial), then the knee simulation's inputs."""
     folder = shared_data(DATASET)
     model = load_model(folder / "model" / "GC5.osim")
     raw = read_kinematics(folder / f"{TRIAL}_kinematics.mot", model)
@@ -75,16 +75,16 @@ def test_id_driven_whole_cycle_reproduces_ik(gc5_ss9):
     _kin, jm, inp = gc5_ss9
     sim = simulate_shank_foot(inp, jm.moments.channel(KNEE))
     assert sim.success
-    ka = sim.metrics["knee_angle"]
-    assert ka["r"] >= 0.999
-    assert ka["RMSE"] <= np.deg2rad(0.6)
+    err = sim.knee_angle - sim.knee_angle_ik
+    assert np.corrcoef(sim.knee_angle, sim.knee_angle_ik)[0, 1] >= 0.999
+    assert np.sqrt(np.mean(err ** 2)) <= np.deg2rad(0.6)
     assert np.max(np.abs(sim.knee_angle - sim.knee_angle_ik)) <= np.deg2rad(1.5)
     # the IK reference is the filtered kinematics' knee angle
     np.testing.assert_array_equal(sim.knee_angle_ik, _kin.coordinates.channel(KNEE))
     # shank centre of mass follows: the knee error times the ~0.2 m knee-to-centre distance
     # (1.5 deg * 0.2 m ~ 5 mm) bounds its error
-    for ax in "xyz":
-        assert sim.metrics[f"shank_com_{ax}"]["RMSE"] <= 5e-3
+    com_err = sim.shank_centre_of_mass - sim.shank_centre_of_mass_ik
+    assert np.all(np.sqrt(np.mean(com_err ** 2, axis=0)) <= 5e-3)
 
 
 def test_id_driven_swing_reproduces_ik(gc5_ss9):
@@ -111,4 +111,4 @@ def test_id_driven_swing_reproduces_ik(gc5_ss9):
     duration = inp.time[-1] - inp.time[off]
     bound = np.max(np.abs(beta[off:])) / inertia * duration ** 2 / 2
     assert np.max(np.abs(sim_k.knee_angle - sim_k.knee_angle_ik)) <= bound
-    assert sim_k.metrics["knee_angle"]["r"] >= 0.999
+    assert np.corrcoef(sim_k.knee_angle, sim_k.knee_angle_ik)[0, 1] >= 0.999

@@ -73,3 +73,23 @@ def test_predict_bad_parameter_file(tmp_path):
     bad.write_text("{\"format\": \"other\"}")
     rc = main(["emg-driven", "predict", "--params", str(bad), "--trial", "x.c3d", "--out", str(tmp_path / "o")])
     assert rc == 1
+
+
+@pytest.mark.parametrize("action", ["calibrate", "predict"])
+def test_every_option_has_plain_help_text(action, capsys):
+    """--help of each action: every option documented, no reStructuredText markup."""
+    import argparse
+
+    from myoforce.cli import emg_driven
+
+    top = argparse.ArgumentParser(prog="myoforce")
+    emg_driven.add_parser(top.add_subparsers(dest="command"))
+    with pytest.raises(SystemExit):
+        top.parse_args(["emg-driven", action, "--help"])
+    text = capsys.readouterr().out
+    for marker in ("``", ":func:", ":mod:", ":class:"):
+        assert marker not in text
+    sub = next(a for a in top._subparsers._group_actions[0].choices["emg-driven"]._actions
+               if isinstance(a, argparse._SubParsersAction)).choices[action]
+    undocumented = [a.dest for a in sub._actions if a.dest != "help" and not (a.help or "").strip()]
+    assert not undocumented

@@ -13,16 +13,15 @@ import dataclasses
 import numpy as np
 import pytest
 
-from myoforce.data.timeseries import TimeSeries
+from myoforce.data import JointMoments, MusculotendonGeometry, TimeSeries
 from myoforce.errors import ChannelError, ModelError
-from myoforce.solvers._emg_driven_prepare import PreparedTrial
-from myoforce.solvers.emg_driven import EMGDrivenModel, EMGDrivenParameters
+from myoforce.solvers.emg_driven import EMGDrivenModel, EMGDrivenParameters, EMGDrivenTrial
 
 CHANNELS = ("ch0", "ch1")
 MUSCLES = ("m0_l", "m1_l")
 
 
-def _trial(gain=1.0) -> PreparedTrial:
+def _trial(gain=1.0) -> EMGDrivenTrial:
     rate, n = 1000.0, 1200
     t = np.arange(n) / rate
     env = np.column_stack([0.2 + 0.15 * np.sin(2 * np.pi * 1.1 * t) ** 2, 0.1 + 0.3 * np.cos(2 * np.pi * 0.7 * t) ** 2])
@@ -33,12 +32,12 @@ def _trial(gain=1.0) -> PreparedTrial:
     velocities = np.gradient(lengths, frame_time, axis=0)
     arms = np.zeros((nf, 2, 1))
     arms[:, :, 0] = [-0.04, 0.03]
-    return PreparedTrial(
-        name="synthetic", emg_time=t, emg_rate=rate, raw_emg=TimeSeries(t, env, CHANNELS, "V"),
-        envelopes=TimeSeries(t, env, CHANNELS, "V"), quality={c: "ok" for c in CHANNELS}, frame_time=frame_time,
-        time_offset=0.0, time_offset_source="given", muscles=MUSCLES, lengths=lengths, velocities=velocities,
-        moment_arms=arms, coordinates=("knee_angle_l",), id_moments=np.sin(frame_time)[:, None], kinematics=None,
-        files=None)
+    return EMGDrivenTrial(
+        name="synthetic", envelopes=TimeSeries(t, env, CHANNELS, "V"),
+        joint_moments=JointMoments(TimeSeries(frame_time, np.sin(frame_time)[:, None], ["knee_angle_l"], "N*m")),
+        geometry=MusculotendonGeometry(TimeSeries(frame_time, lengths, MUSCLES, "m"),
+                                       TimeSeries(frame_time, velocities, MUSCLES, "m/s"), arms, ("knee_angle_l",)),
+        quality={c: "ok" for c in CHANNELS})
 
 
 def _params(normalization: str, peaks) -> EMGDrivenParameters:
@@ -55,7 +54,7 @@ def _params(normalization: str, peaks) -> EMGDrivenParameters:
 
 
 def _moment(normalization, trial, peaks=(1.0, 1.0)):
-    model = EMGDrivenModel.from_parameters(_params(normalization, peaks), model="unused.osim")
+    model = EMGDrivenModel.from_parameters(_params(normalization, peaks))
     return model.predict(trial).model_moment("knee_angle_l")
 
 
@@ -94,64 +93,61 @@ def test_trial_peak_refuses_an_all_zero_envelope():
 ])
 def test_option_validation(kw, err, match):
     with pytest.raises(err, match=match):
-        EMGDrivenModel("unused.osim", **kw)._check_options()
+        EMGDrivenModel({}, **kw).check_options()
 
 
-class _StubModel:
-    """What the mapping resolution reads from a model: its muscle names and name."""
-
-    name = "stub"
-    muscle_names = ("semimem_l", "semiten_l", "bflh_l", "bfsh_l", "vaslat_l", "vasint_l", "vasmed_l", "semiten_r")
+#: the model's muscles (what the mapping resolution reads)
+MODEL_MUSCLES = ("semimem_l", "semiten_l", "bflh_l", "bfsh_l", "vaslat_l", "vasint_l", "vasmed_l", "semiten_r")
 
 
 RECORDED = {"semimem_l": "semimem", "bflh_l": "bifeml", "vaslat_l": "vaslat", "vasmed_l": "vasmed"}
 
 
 def test_auto_synergists_drive_unrecorded_muscles_from_the_neighbour_channel():
-    got = EMGDrivenModel("unused.osim", mapping=RECORDED)._resolve_mapping(_StubModel(), ())
+    got = EMGDrivenModel(RECORDED).muscle_channels(MODEL_MUSCLES)
     assert got == dict(RECORDED, semiten_l="semimem", bfsh_l="bifeml", vasint_l="vasmed+vaslat")
     # a muscle with its own channel keeps it; a synergist without EMG gives nothing
-    own = EMGDrivenModel("unused.osim", mapping={"semiten_l": "semimem", "vasint_l": "vasmed", "bflh_l": "bifeml"})
-    assert own._resolve_mapping(_StubModel(), ()) == {"semiten_l": "semimem", "vasint_l": "vasmed", "bflh_l": "bifeml",
+    own = EMGDrivenModel({"semiten_l": "semimem", "vasint_l": "vasmed", "bflh_l": "bifeml"})
+    assert own.muscle_channels(MODEL_MUSCLES) == {"semiten_l": "semimem", "vasint_l": "vasmed", "bflh_l": "bifeml",
                                                       "bfsh_l": "bifeml"}
     # an excluded channel removes the recorded muscle and its synergist
-    ex = EMGDrivenModel("unused.osim", mapping=RECORDED, exclude_channels=["semimem"])
-    assert "semimem_l" not in ex._resolve_mapping(_StubModel(), ()) and "semiten_l" not in ex._resolve_mapping(_StubModel(), ())
+    ex = EMGDrivenModel(RECORDED, exclude_channels=["semimem"])
+    assert "semimem_l" not in ex.muscle_channels(MODEL_MUSCLES) and "semiten_l" not in ex.muscle_channels(MODEL_MUSCLES)
 
 
 def test_synergists_off_or_explicit():
-    assert EMGDrivenModel("unused.osim", mapping=RECORDED, synergists=None)._resolve_mapping(_StubModel(), ()) == RECORDED
-    explicit = EMGDrivenModel("unused.osim", mapping=RECORDED, synergists={"vasint_l": "vasmed_l"})
-    assert explicit._resolve_mapping(_StubModel(), ()) == dict(RECORDED, vasint_l="vasmed")
-    right = EMGDrivenModel("unused.osim", mapping=RECORDED, side="r")  # the table follows side: semimem_r is absent
-    assert right._resolve_mapping(_StubModel(), ()) == RECORDED
+    assert EMGDrivenModel(RECORDED, synergists=None).muscle_channels(MODEL_MUSCLES) == RECORDED
+    explicit = EMGDrivenModel(RECORDED, synergists={"vasint_l": "vasmed_l"})
+    assert explicit.muscle_channels(MODEL_MUSCLES) == dict(RECORDED, vasint_l="vasmed")
+    right = EMGDrivenModel(RECORDED, side="r")  # the table follows side: semimem_r is absent
+    assert right.muscle_channels(MODEL_MUSCLES) == RECORDED
 
 
 def test_synergists_validation():
     with pytest.raises(ModelError, match="not_a_muscle"):
-        EMGDrivenModel("unused.osim", mapping=RECORDED, synergists={"not_a_muscle": "vasmed_l"})._resolve_mapping(
-            _StubModel(), ())
+        EMGDrivenModel(RECORDED, synergists={"not_a_muscle": "vasmed_l"}).muscle_channels(
+            MODEL_MUSCLES)
     with pytest.raises(ValueError, match="synergists"):
-        EMGDrivenModel("unused.osim", synergists="nearest")._check_options()
+        EMGDrivenModel({}, synergists="nearest").check_options()
     with pytest.raises(TypeError, match="synergists"):
-        EMGDrivenModel("unused.osim", synergists=3)._check_options()
+        EMGDrivenModel({}, synergists=3).check_options()
 
 
 def test_synergist_of_several_muscles_is_driven_by_their_joined_channel():
-    multi = EMGDrivenModel("unused.osim", mapping=RECORDED, synergists={"vasint_l": ("vasmed_l", "vaslat_l")})
-    assert multi._resolve_mapping(_StubModel(), ()) == dict(RECORDED, vasint_l="vasmed+vaslat")
+    multi = EMGDrivenModel(RECORDED, synergists={"vasint_l": ("vasmed_l", "vaslat_l")})
+    assert multi.muscle_channels(MODEL_MUSCLES) == dict(RECORDED, vasint_l="vasmed+vaslat")
     # an excluded (or unrecorded) part leaves the mean of the others; all excluded: not driven
-    ex = EMGDrivenModel("unused.osim", mapping=RECORDED, synergists={"vasint_l": ("vasmed_l", "vaslat_l")},
+    ex = EMGDrivenModel(RECORDED, synergists={"vasint_l": ("vasmed_l", "vaslat_l")},
                         exclude_channels=["vasmed"])
-    assert ex._resolve_mapping(_StubModel(), ())["vasint_l"] == "vaslat"
-    ex2 = EMGDrivenModel("unused.osim", mapping=RECORDED, synergists={"vasint_l": ("vasmed_l", "vaslat_l")},
+    assert ex.muscle_channels(MODEL_MUSCLES)["vasint_l"] == "vaslat"
+    ex2 = EMGDrivenModel(RECORDED, synergists={"vasint_l": ("vasmed_l", "vaslat_l")},
                          exclude_channels=["vasmed", "vaslat"])
-    assert "vasint_l" not in ex2._resolve_mapping(_StubModel(), ())
+    assert "vasint_l" not in ex2.muscle_channels(MODEL_MUSCLES)
     with pytest.raises(ModelError, match="not_a_muscle"):
-        EMGDrivenModel("unused.osim", mapping=RECORDED, synergists={"vasint_l": ("vasmed_l", "not_a_muscle")}
-                       )._resolve_mapping(_StubModel(), ())
+        EMGDrivenModel(RECORDED, synergists={"vasint_l": ("vasmed_l", "not_a_muscle")}
+                       ).muscle_channels(MODEL_MUSCLES)
     with pytest.raises(TypeError, match="vasint_l"):
-        EMGDrivenModel("unused.osim", mapping=RECORDED, synergists={"vasint_l": 3})._resolve_mapping(_StubModel(), ())
+        EMGDrivenModel(RECORDED, synergists={"vasint_l": 3}).muscle_channels(MODEL_MUSCLES)
 
 
 def test_joined_channel_prediction_equals_a_channel_holding_the_mean_of_the_normalized_envelopes():
@@ -160,17 +156,17 @@ def test_joined_channel_prediction_equals_a_channel_holding_the_mean_of_the_norm
     tr = _trial(1.0)
     peaks = (0.4, 0.7)  # arbitrary calibration peaks (V), different so that the per-part division matters
     joined = dataclasses.replace(_params("calibration_peak", peaks), channels=("ch0", "ch0+ch1"))
-    got = EMGDrivenModel.from_parameters(joined, model="unused.osim").predict(tr).model_moment("knee_angle_l")
+    got = EMGDrivenModel.from_parameters(joined).predict(tr).model_moment("knee_angle_l")
     env = tr.envelopes.values
     mean = 0.5 * (env[:, 0] / peaks[0] + env[:, 1] / peaks[1])
     hand_env = np.column_stack([env[:, 0] / peaks[0], mean])  # both channels with peak divisor 1
     hand_trial = dataclasses.replace(tr, envelopes=tr.envelopes.with_values(hand_env))
-    ref = EMGDrivenModel.from_parameters(_params("calibration_peak", (1.0, 1.0)), model="unused.osim")
+    ref = EMGDrivenModel.from_parameters(_params("calibration_peak", (1.0, 1.0)))
     expected = ref.predict(hand_trial).model_moment("knee_angle_l")
     # same float operations up to the order of one division: agreement to rounding (1e-12 relative)
     np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12 * np.max(np.abs(expected)))
     # and it differs from driving m1 by ch1 alone (the mean matters)
-    alone = EMGDrivenModel.from_parameters(_params("calibration_peak", peaks), model="unused.osim")
+    alone = EMGDrivenModel.from_parameters(_params("calibration_peak", peaks))
     assert np.max(np.abs(alone.predict(tr).model_moment("knee_angle_l") - got)) > 1.0
 
 
@@ -179,7 +175,7 @@ def test_calibration_arrays_of_a_joined_channel_and_its_peaks():
     each divided by its own peak (hand formula), and peaks are looked up per recorded part."""
     tr = _trial(1.0)
     peaks = {"ch0": 0.4, "ch1": 0.7}
-    arr = EMGDrivenModel._trial_arrays(tr, MUSCLES, ("ch0", "ch0+ch1"), peaks, ())
+    arr = EMGDrivenModel._trial_arrays(tr, MUSCLES, ("ch0", "ch0+ch1"), peaks, (), ("knee_angle_l",))
     env = tr.envelopes.values
     np.testing.assert_allclose(arr.emg[:, 1], 0.5 * (env[:, 0] / 0.4 + env[:, 1] / 0.7), rtol=1e-14)
     np.testing.assert_allclose(arr.emg[:, 0], env[:, 0] / 0.4, rtol=1e-14)

@@ -1,4 +1,5 @@
-"""EMG channel checks of the EMG-driven preparation (flat, saturated), on synthetic signals."""
+"""EMG channel checks of the EMG-driven trial preparation (flat, saturated) and the default channel
+mapping, on synthetic signals."""
 
 from __future__ import annotations
 
@@ -6,7 +7,7 @@ import numpy as np
 
 from myoforce.data.timeseries import TimeSeries
 from myoforce.signal.emg import emg_envelope
-from myoforce.solvers._emg_driven_prepare import channel_quality, default_mapping
+from myoforce.pipeline.emg_driven import channel_quality, default_mapping
 
 
 def _raw():

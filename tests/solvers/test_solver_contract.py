@@ -5,12 +5,16 @@ labels, determinism, failed frames reported rather than dropped, options stored 
 The problem: a planar two-coordinate "leg" with five muscles (one biarticular), moment arms that
 vary over 20 frames, rigid-tendon lengths near optimal (so force-length-velocity factors are
 ~1 and every method is feasible), plus one frame whose knee moment exceeds what the muscles can
-produce (infeasible without reserves). EMG envelopes of two muscles ride along (the EMG-tracking
-method uses them, the others ignore them).
+produce (infeasible without reserves). It carries EMG envelopes of the five muscles at 4x the
+frame rate from 0.25 s before the first frame (what the EMG-driven model reads; the EMG-tracking
+method samples them on the frames; the other methods ignore them). The EMG-driven method ("emg-driven") is built with parameters calibrated on this
+problem first (CasADi worker, a few seconds); it predicts the moments instead of imposing them,
+so it is checked with the tracking methods.
 """
 
 from __future__ import annotations
 
+import functools
 import warnings
 
 import numpy as np
@@ -24,6 +28,19 @@ NAMES = ("hip_flexor", "hip_extensor", "knee_extensor", "knee_flexor", "biarticu
 COORDS = ("hip_flexion", "knee_angle")
 N = 20
 DT = 0.05  # 20 frames over 1 s: slow enough for activation dynamics (PHY2)
+
+
+EMG_RATE = 4 / DT  # Hz
+
+
+def _emg(t):
+    """Envelopes (normalized, 1) of the five muscles at EMG_RATE from t[0] - 0.25 s to t[-1]:
+    bursts where each muscle's action is needed by the moments of _problem() (plus a floor)."""
+    te = np.arange(round((t[0] - 0.25) * EMG_RATE), round(t[-1] * EMG_RATE) + 1) / EMG_RATE
+    s, c = np.sin(2 * np.pi * te / (N * DT)), np.cos(2 * np.pi * te / (N * DT))
+    env = (0.05 + np.column_stack([np.maximum(s, 0), np.maximum(-s, 0), np.maximum(c, 0),
+                                          np.maximum(-c, 0), np.maximum(-c, 0)]))
+    return TimeSeries(te, env, NAMES, "1")
 
 
 def _problem(*, infeasible_frame=None, actuators=()):
@@ -48,14 +65,31 @@ def _problem(*, infeasible_frame=None, actuators=()):
     jm = JointMoments(TimeSeries(t, tau, tuple(f"{c}_moment" for c in COORDS), "N*m"))
     mp = MuscleParameters(NAMES, fmax, lopt, lts, np.zeros(5), np.full(5, 10.0),
                           muscle_class=("Thelen2003Muscle",) * 5)
-    emg = TimeSeries(t, np.column_stack([0.5 + 0.4 * s, 0.5 + 0.4 * np.cos(2 * np.pi * t / (N * DT))]),
-                     ("hip_flexor", "knee_extensor"), "1")
-    return MuscleProblem(joint_moments=jm, geometry=geo, muscles=mp, actuators=actuators, emg=emg)
+    return MuscleProblem(joint_moments=jm, geometry=geo, muscles=mp, actuators=actuators, emg=_emg(t))
+
+
+@functools.lru_cache(maxsize=None)
+def _emg_driven_parameters():
+    """EMG-driven parameters calibrated on _problem() (both coordinates, delays 0 or 4 samples)."""
+    from myoforce.solvers import EMGDrivenModel, EMGDrivenTrial
+
+    p = _problem()
+    trial = EMGDrivenTrial("contract", p.emg, p.joint_moments, p.geometry)
+    model = EMGDrivenModel({m: m for m in NAMES}, coordinates=COORDS, delays=(0, 4), n_starts=1,
+                           max_iterations=3000)
+    return model.fit(trial, p.muscles).params_
+
+
+def _make(method, **options):
+    """make_solver(method), with the calibrated parameters for the EMG-driven model."""
+    if method == "emg-driven":
+        options.setdefault("parameters", _emg_driven_parameters())
+    return make_solver(method, **options)
 
 
 METHODS = available_methods()
-#: methods that track the joint moments in a least-squares sense instead of imposing them
-TRACKING = {"synergy"}
+#: methods that track (synergy) or predict (emg-driven) the joint moments instead of imposing them
+TRACKING = {"synergy", "emg-driven"}
 EQUALITY = [m for m in METHODS if m not in TRACKING]
 
 
@@ -63,15 +97,18 @@ def test_solver_registry_lists_all_names():
     from myoforce.solvers import SOLVERS
 
     assert set(SOLVERS) == {"so-I", "so-II", "so-III", "so-IV", "so-opensim", "phy1", "phy2", "phy3", "synergy",
-                            "dynamic-inverse", "dynamic-inverse-emg"}
-    assert {"so-I", "so-II", "so-III", "so-IV", "so-opensim", "phy2", "phy3", "synergy", "dynamic-inverse",
-            "dynamic-inverse-emg"} <= set(METHODS)
+                            "emg-driven", "dynamic-inverse", "dynamic-inverse-emg"}
+    assert {"so-I", "so-II", "so-III", "so-IV", "so-opensim", "phy2", "phy3", "synergy", "emg-driven",
+            "dynamic-inverse", "dynamic-inverse-emg"} <= set(METHODS)
 
 
 @pytest.fixture(scope="module")
 def solutions():
     p = _problem()
-    return p, {m: make_solver(m).solve(p) for m in METHODS}
+    with warnings.catch_warnings():
+        # tracking methods without reserves leave some frames unmet (reported, checked below)
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        return p, {m: _make(m).solve(p) for m in METHODS}
 
 
 @pytest.mark.parametrize("method", METHODS)
@@ -100,6 +137,10 @@ def test_solver_contract_tracking_error_reported(method, solutions):
     np.testing.assert_array_equal(s.success, np.abs(s.constraint_violation.values).max(axis=1) <= tol)
     a = s.activations.values
     assert np.all((a >= 0) & (a <= 1))
+
+
+def test_solver_contract_synergy_vectors(solutions):
+    s = solutions[1]["synergy"]
     W = s.details["synergy_vectors"]
     assert W.shape == (3, len(NAMES)) and np.all(W >= 0)
     np.testing.assert_allclose(W.sum(axis=1), 1.0, rtol=1e-12)
@@ -124,7 +165,9 @@ def test_solver_contract_moment_equality_and_bounds(method, solutions):
 @pytest.mark.parametrize("method", METHODS)
 def test_solver_contract_deterministic(method, solutions):
     p, sols = solutions
-    again = make_solver(method).solve(p)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        again = _make(method).solve(p)
     np.testing.assert_array_equal(again.forces.values, sols[method].forces.values)
 
 
@@ -189,3 +232,46 @@ def test_muscle_moments_refuse_other_frames_and_unknown_units(solutions):
     with pytest.raises(ValueError, match="other.*units="):
         s.muscle_moments(extra)
     assert s.muscle_moments(extra, ["N*m", "N*m", "N"]).units == ("N*m", "N*m", "N")
+
+
+def test_solver_contract_emg_driven_reserves_take_what_the_model_leaves():
+    """emg-driven predicts the moments: with one unbounded reserve per coordinate the reserves are
+    exactly the ID moment minus the muscle moment, the violation is 0 and every frame succeeds; the
+    muscles are those of the solve without actuators (the model does not use them). With reserves
+    bounded at 1 N*m the rest is the violation and decides success."""
+    p = _problem()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        bare = _make("emg-driven").solve(p)
+    left = p.joint_moments.moments.values - np.einsum("fmc,fm->fc", p.geometry.moment_arms, bare.forces.values)
+    assert np.max(np.abs(left)) > 1.0  # the model does leave something here
+    pr = _problem(actuators=reserve_actuators(COORDS, optimal_force=1.0))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ConvergenceWarning)
+        s = _make("emg-driven").solve(pr)
+    np.testing.assert_array_equal(s.forces.values, bare.forces.values)
+    # one actuator per coordinate: the bounded least squares is exact (1e-9 N*m: round-off)
+    np.testing.assert_allclose(s.reserve_moments.values, left, atol=1e-9)
+    np.testing.assert_allclose(s.constraint_violation.values, 0.0, atol=1e-9)
+    assert s.success.all()
+    pb = _problem(actuators=reserve_actuators(COORDS, optimal_force=1.0, max_control=1.0))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        sb = _make("emg-driven").solve(pb)
+    np.testing.assert_allclose(sb.reserve_moments.values, np.clip(left, -1.0, 1.0), atol=1e-9)
+    np.testing.assert_allclose(sb.constraint_violation.values, left - np.clip(left, -1.0, 1.0), atol=1e-9)
+    np.testing.assert_array_equal(sb.success, np.abs(sb.constraint_violation.values).max(axis=1) <= 1.0)
+
+
+def test_solver_contract_emg_driven_excitations_are_the_scaled_delayed_emg():
+    """e = c ŝ(t - d) on the frames: each envelope divided by its calibration peak, d EMG samples
+    earlier (held at the first sample before the recording), times c. Every frame falls on an EMG
+    sample here (4 per frame from sample 20), so no interpolation enters the hand formula."""
+    p, P = _problem(), _emg_driven_parameters()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        s = _make("emg-driven").solve(p)
+    assert P.channels == NAMES
+    idx = np.clip(20 + 4 * np.arange(N) - P.delay_samples, 0, None)
+    peaks = np.array([P.emg_peaks[m] for m in NAMES])
+    np.testing.assert_allclose(s.excitations.values, P.coefficient * p.emg.values[idx] / peaks, rtol=1e-12)

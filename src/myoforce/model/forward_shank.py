@@ -109,7 +109,9 @@ class ShankFootInputs:
 
 @dataclass(frozen=True, eq=False)
 class ShankFootSimulation:
-    """Result of :func:`simulate_shank_foot` on the input frames ``start:``.
+    """Result of :func:`simulate_shank_foot` on the input frames ``start:``: the trajectories (the
+    agreement with the kinematics is the caller's to compute, e.g.
+    :func:`myoforce.pipeline.emg_driven.shank_agreement`).
 
     Attributes
     ----------
@@ -120,9 +122,6 @@ class ShankFootSimulation:
         Centre of mass of the knee's child body in ground, zeroed at the first frame (initial
         contact for a cycle from foot strike); ``shank_centre_of_mass_ik`` likewise for the
         kinematics pose.
-    metrics : dict
-        ``knee_angle``: r, ME (rad), RMSE (rad); ``shank_com_x``/``_y``/``_z``: r, ME (m), RMSE (m).
-        Empty when the integration failed.
     success : bool
     message : str
     """
@@ -132,7 +131,6 @@ class ShankFootSimulation:
     knee_angle_ik: np.ndarray
     shank_centre_of_mass: np.ndarray
     shank_centre_of_mass_ik: np.ndarray
-    metrics: dict
     success: bool
     message: str
 
@@ -413,17 +411,6 @@ def knee_acceleration(inputs: ShankFootInputs, time: float, knee_angle: float, k
     return inputs.dynamics.acceleration(float(time), float(knee_angle), float(knee_speed), float(knee_moment))
 
 
-def _agreement(estimate, reference, unit: str) -> dict:
-    """r (NaN when a signal is constant), ME and RMSE of ``estimate`` against ``reference``."""
-    from ..validation.metrics import mean_error, pearson_r, rmse
-
-    try:
-        r = float(pearson_r(estimate, reference))
-    except ValueError:
-        r = float("nan")
-    return {"r": r, "ME": float(mean_error(estimate, reference)), "RMSE": float(rmse(estimate, reference)), "unit": unit}
-
-
 def simulate_shank_foot(inputs: ShankFootInputs, knee_moment, *, start: int = 0, rtol: float = 1e-8,
                         atol: float = 1e-10) -> ShankFootSimulation:
     """Integrate the knee from the kinematics' state at frame ``start``, driven by ``knee_moment``.
@@ -480,9 +467,4 @@ def simulate_shank_foot(inputs: ShankFootInputs, knee_moment, *, start: int = 0,
         com_sim[i] = dyn.centre_of_mass(float(t[i]), float(q_sim[i]))
     com_ik0 = com_ik - com_ik[0]
     com_sim0 = com_sim - com_sim[0]
-    metrics = {}
-    if sol.success:
-        metrics["knee_angle"] = _agreement(q_sim, q_ik, "rad")
-        for k, ax in enumerate("xyz"):
-            metrics[f"shank_com_{ax}"] = _agreement(com_sim0[:, k], com_ik0[:, k], "m")
-    return ShankFootSimulation(t, q_sim, q_ik, com_sim0, com_ik0, metrics, bool(sol.success), str(sol.message))
+    return ShankFootSimulation(t, q_sim, q_ik, com_sim0, com_ik0, bool(sol.success), str(sol.message))

@@ -216,6 +216,10 @@ class DynamicInverse:
         if not muscles:
             raise ChannelError("emg_tracking: no EMG channel maps onto a muscle of the problem")
         values = np.column_stack([np.asarray(emg.channel(mapping[m]), dtype=float) for m in muscles])
+        t = prep.time
+        if emg.time.shape != t.shape or not np.allclose(emg.time, t, rtol=0.0, atol=1e-6):
+            # MuscleProblem accepts EMG at its own rate when it covers the frames: linear onto the frames
+            values = np.column_stack([np.interp(t, emg.time, v) for v in values.T])
         if not np.all(np.isfinite(values)):
             bad = [m for j, m in enumerate(muscles) if not np.all(np.isfinite(values[:, j]))]
             raise ValueError(f"EMG of muscles {bad} contains NaN or infinite values")

@@ -10,8 +10,9 @@ from .emg_driven import (
     EMGDrivenModel,
     EMGDrivenParameters,
     EMGDrivenPrediction,
-    moment_metrics,
+    EMGDrivenTrial,
 )
+from .emg_driven_solver import EMGDrivenSolver
 from .physiological import PhysiologicalPHY1, PhysiologicalPHY2, PhysiologicalPHY3
 from .problem import MuscleProblem
 from .registry import SOLVERS, available_methods, make_solver
@@ -25,6 +26,7 @@ __all__ = [
     "PhysiologicalPHY1", "PhysiologicalPHY2", "PhysiologicalPHY3", "SynergyOptimization",
     "CoordinateActuatorSpec", "read_actuators_xml", "reserve_actuators", "model_coordinate_actuators",
     "SOLVERS", "make_solver", "available_methods",
-    # an estimator (fit on calibration trials, then predict), not a per-problem solver: not in SOLVERS
-    "EMGDrivenModel", "EMGDrivenParameters", "EMGDrivenPrediction", "CalibrationReport", "moment_metrics",
+    # the estimator (fit on calibration trials, then predict) and its registry face ("emg-driven")
+    "EMGDrivenModel", "EMGDrivenSolver", "EMGDrivenTrial", "EMGDrivenParameters", "EMGDrivenPrediction",
+    "CalibrationReport",
 ]

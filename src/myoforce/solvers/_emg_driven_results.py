@@ -1,52 +1,28 @@
-"""Results of the EMG-driven model: parameters (JSON), calibration report, prediction, metrics.
+"""Results of the EMG-driven model: parameters, calibration report, prediction (plain data).
 
 Split from :mod:`myoforce.solvers.emg_driven` (which re-exports every name here); see that
-module and docs/emg_driven.md for the model.
+module and docs/emg_driven.md for the model. Reading and writing them (``params.json``) and the
+agreement metrics with inverse dynamics are the application layer's
+(:mod:`myoforce.pipeline.emg_driven`).
 """
 
 from __future__ import annotations
 
-import json
-import math
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Mapping
 
 import numpy as np
 
 from ..data.timeseries import TimeSeries
 from ._emg_driven_casadi import ACTIVATION, PER_MUSCLE
-from ._emg_driven_prepare import PreparedTrial
 
-__all__ = ["EMGDrivenParameters", "CalibrationReport", "EMGDrivenPrediction", "moment_metrics",
-           "PARAMETER_NAMES"]
+__all__ = ["EMGDrivenParameters", "CalibrationReport", "EMGDrivenPrediction", "PARAMETER_NAMES",
+           "PARAMETERS_FORMAT"]
 
 PARAMETER_NAMES = PER_MUSCLE + ACTIVATION
+#: The ``format`` entry of a saved parameter file (version 1).
+PARAMETERS_FORMAT = "myoforce-emg-driven-parameters"
 _HIGH_CORRELATION = 0.9
-
-def moment_metrics(model_moment, id_moment, *, body_mass: float) -> dict:
-    """Agreement of a model moment with inverse dynamics, as in the hemiplegia paper.
-
-    Parameters
-    ----------
-    model_moment, id_moment : array_like of shape (n_frames,), N*m
-    body_mass : float, kg
-
-    Returns
-    -------
-    dict
-        ``R`` (Pearson), ``ME`` (mean error, N*m), ``RMSE`` (N*m), ``RMSE_per_body_mass``
-        (N*m/kg), ``nRMSE_percent_of_peak`` (100 RMSE / max |M_ID|).
-    """
-    from ..validation.metrics import mean_error, nrmse, pearson_r, rmse
-
-    est = np.asarray(model_moment, dtype=float)
-    ref = np.asarray(id_moment, dtype=float)
-    if not (body_mass > 0 and math.isfinite(body_mass)):
-        raise ValueError(f"body_mass must be > 0 kg, got {body_mass!r}")
-    e = rmse(est, ref)
-    return {"R": float(pearson_r(est, ref)), "ME": float(mean_error(est, ref)), "RMSE": float(e),
-            "RMSE_per_body_mass": float(e / body_mass), "nRMSE_percent_of_peak": float(nrmse(est, ref, by="peak"))}
 
 
 @dataclass(frozen=True, eq=False)
@@ -83,7 +59,10 @@ class EMGDrivenParameters:
     unmeasured : dict
         Hybrid mode: muscles without EMG and their model parameters (``names`` + arrays), or {}.
     options : dict
-        Envelope preset, low-pass, hybrid weight ... (what ``predict`` needs to repeat the chain).
+        The model's options (side, hybrid, normalization, synergists, filter_rate_hz ...: what
+        ``predict`` needs to repeat the chain) and, added by the application layer, those of the
+        trial preparation (envelope, lowpass_hz, flat_fraction, saturation_fraction, model,
+        body_mass).
     """
 
     muscles: tuple
@@ -154,28 +133,25 @@ class EMGDrivenParameters:
         except KeyError as exc:
             raise ValueError(f"EMG-driven parameters: missing entry {exc}") from None
 
-    def save(self, path, *, report: "CalibrationReport | None" = None) -> Path:
-        """Write ``path`` (JSON) atomically, with the calibration report when given."""
-        from ..io.atomic import atomic_write
+    def __repr__(self) -> str:
+        return (f"EMGDrivenParameters({len(self.muscles)} muscles, coordinates={self.coordinates}, "
+                f"delay {self.delay_samples} samples at {self.emg_rate:g} Hz)")
 
-        payload = {"format": "myoforce-emg-driven-parameters", "version": 1, "parameters": self.as_dict()}
+    def payload(self, report: "CalibrationReport | None" = None) -> dict:
+        """The content of a parameter file: format, version, parameters (and the calibration
+        report when given)."""
+        out = {"format": PARAMETERS_FORMAT, "version": 1, "parameters": self.as_dict()}
         if report is not None:
-            payload["calibration_report"] = report.as_dict()
-        with atomic_write(path) as fh:
-            json.dump(payload, fh, indent=1)
-        return Path(path)
+            out["calibration_report"] = report.as_dict()
+        return out
 
     @classmethod
-    def load(cls, path) -> "EMGDrivenParameters":
-        from ..errors import InputFileError
-
-        p = Path(path)
-        try:
-            payload = json.loads(p.read_text())
-        except (OSError, json.JSONDecodeError) as exc:
-            raise InputFileError(p, f"cannot read EMG-driven parameters: {exc}") from None
-        if payload.get("format") != "myoforce-emg-driven-parameters":
-            raise InputFileError(p, "not a myoforce EMG-driven parameter file (format field)")
+    def from_payload(cls, payload: Mapping) -> "EMGDrivenParameters":
+        """Inverse of :meth:`payload` (ValueError if it is not a parameter file's content)."""
+        if not isinstance(payload, Mapping) or payload.get("format") != PARAMETERS_FORMAT:
+            raise ValueError("not a myoforce EMG-driven parameter file (format field)")
+        if "parameters" not in payload:
+            raise ValueError("EMG-driven parameters: missing entry 'parameters'")
         return cls.from_dict(payload["parameters"])
 
 
@@ -201,9 +177,15 @@ class CalibrationReport:
     not_identifiable : tuple of str
         Muscles that span none of the calibrated coordinates.
     jacobian_rank : int; n_free : int
-    seconds : float (the CasADi/IPOPT part); preparation_seconds : float
-    metrics : dict trial -> coordinate -> metrics on the calibration trials
-    time_alignment : dict trial -> description of the kinematics -> C3D time offset
+    seconds : float
+        The CasADi/IPOPT part.
+    preparation_seconds : float
+        Filled by the application layer: the OpenSim-side preparation of the trials (0 here).
+    metrics : dict trial -> coordinate -> metrics
+        Filled by the application layer: agreement with inverse dynamics on the calibration
+        trials (empty here).
+    time_alignment : dict trial -> str
+        Filled by the application layer: how the kinematics were put on the EMG clock (empty here).
     tracking_objective : float
         The moment-error part of ``objective`` alone (equal to it without regularization).
     synergists : dict muscle -> muscle
@@ -222,9 +204,9 @@ class CalibrationReport:
     jacobian_rank: int
     n_free: int
     seconds: float
-    preparation_seconds: float
-    metrics: dict
-    time_alignment: dict
+    preparation_seconds: float = 0.0
+    metrics: dict = field(default_factory=dict)
+    time_alignment: dict = field(default_factory=dict)
     tracking_objective: float | None = None
     synergists: dict = field(default_factory=dict)
 
@@ -255,26 +237,26 @@ class CalibrationReport:
 
 @dataclass(frozen=True, eq=False)
 class EMGDrivenPrediction:
-    """Output of :meth:`EMGDrivenModel.predict` for one trial.
+    """Output of :meth:`EMGDrivenModel.predict` for one trial (on the trial's frames).
 
     Attributes
     ----------
     trial : str
     moments : TimeSeries (n_frames, 2 n_coordinates), N*m
-        ``<coordinate>_model`` and ``<coordinate>_id`` per coordinate (C3D clock).
+        ``<coordinate>_model`` and ``<coordinate>_id`` per calibrated coordinate.
+    excitations : TimeSeries (n_frames, n_muscles), 1
+        The delayed, normalized and scaled EMG ``e = c ŝ(t - d)`` that drives each EMG-driven
+        muscle; the hybrid muscles' static-optimization activations (no dynamics).
     activations : TimeSeries (n_frames, n_muscles), 1
         EMG-driven muscles, then (hybrid) the muscles driven by static optimization.
     forces : TimeSeries (n_frames, n_muscles), N
-    metrics : dict coordinate -> :func:`moment_metrics`
-    prepared : PreparedTrial
     """
 
     trial: str
     moments: TimeSeries
+    excitations: TimeSeries
     activations: TimeSeries
     forces: TimeSeries
-    metrics: dict
-    prepared: PreparedTrial
 
     def model_moment(self, coordinate: str) -> np.ndarray:
         return self.moments.channel(f"{coordinate}_model")

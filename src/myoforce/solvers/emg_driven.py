@@ -1,15 +1,22 @@
 """EMG-driven subject-specific musculoskeletal model: calibrate on some trials, predict others.
 
 :class:`EMGDrivenModel` follows the estimator pattern: the constructor stores options,
-:meth:`~EMGDrivenModel.fit` calibrates on trials (``params_``, ``calibration_report_``),
-:meth:`~EMGDrivenModel.predict` computes the model joint moments, activations and forces of a
-new trial and compares them with inverse dynamics.
+:meth:`~EMGDrivenModel.fit` calibrates on prepared trials (:class:`EMGDrivenTrial`: EMG
+envelopes, inverse-dynamics moments and musculotendon geometry as data) and the model's muscle
+parameters (``params_``, ``calibration_report_``), :meth:`~EMGDrivenModel.predict` computes the
+model joint moments, excitations, activations and forces of another prepared trial.
+:class:`~myoforce.solvers.emg_driven_solver.EMGDrivenSolver` is the same calibrated model as a
+muscle-redundancy method of the registry (``make_solver("emg-driven", parameters=params)``): it solves a
+:class:`~myoforce.solvers.MuscleProblem` that carries the EMG envelopes and returns a
+:class:`~myoforce.solvers.MuscleSolution`. Nothing here reads files or runs OpenSim: the trial
+preparation (C3D, IK, inverse dynamics, geometry, envelopes, time alignment, channel checks,
+default channel mapping), the agreement metrics and the output files are the application
+layer's, :mod:`myoforce.pipeline.emg_driven`.
 
-The chain (docs/emg_driven.md): EMG envelope (preset ``hp30_lp6_o4``: high-pass 30 Hz, rectify,
-low-pass 6 Hz, 4th order) -> MVC-free normalization e = c s / s_peak with a bounded correction
-coefficient c per muscle -> recursive neural filter with delay d -> nonlinear shape A ->
-improved Hill model (damping B, dynamic pennation, l_opt(a) with γ; rigid tendon; maximum
-isometric force fixed to the model's) -> joint moments through the moment arms.
+The chain (docs/emg_driven.md): EMG envelope -> MVC-free normalization e = c s / s_peak with a
+bounded correction coefficient c per muscle -> recursive neural filter with delay d -> nonlinear
+shape A -> improved Hill model (damping B, dynamic pennation, l_opt(a) with γ; rigid tendon;
+maximum isometric force fixed to the model's) -> joint moments through the moment arms.
 
 Calibrated per muscle: c, B, optimal-fiber-length scale, tendon-slack-length scale; shared or per
 muscle: γ₁, γ₂ (filter poles), A, γ, and d (a grid search over samples). Objective: the
@@ -32,32 +39,31 @@ References
 from __future__ import annotations
 
 import math
-import time
 import warnings
-from pathlib import Path
 from typing import Mapping, Sequence
 
 import numpy as np
 
 from .. import backends
+from ..data.muscles import MuscleParameters
 from ..data.timeseries import TimeSeries
-from ..errors import ChannelError, ConvergenceWarning, DataQualityWarning, ModelError
+from ..errors import ChannelError, ConvergenceWarning, DataQualityWarning, ModelError, SolverError
 from ._emg_driven_casadi import PARAMETER_BOUNDS, CalibrationData, TrialArrays, per_muscle_activation
 from ..muscle.emg_to_activation import activation_shape, neural_activation_filter
 from ._emg_driven_physics import filter_input
-from ._emg_driven_prepare import PreparedTrial, TrialFiles, default_mapping, prepare_trial, trial_files
 from ._emg_driven_results import (
     _HIGH_CORRELATION,
     PARAMETER_NAMES,
+    PARAMETERS_FORMAT,
     CalibrationReport,
     EMGDrivenParameters,
     EMGDrivenPrediction,
-    moment_metrics,
 )
+from ._emg_driven_trial import EMGDrivenTrial
 
-__all__ = ["EMGDrivenModel", "EMGDrivenParameters", "CalibrationReport", "EMGDrivenPrediction",
-           "moment_metrics", "PARAMETER_BOUNDS"]
-
+__all__ = ["EMGDrivenModel", "EMGDrivenTrial", "EMGDrivenParameters", "CalibrationReport",
+           "EMGDrivenPrediction", "PARAMETER_BOUNDS", "PARAMETER_NAMES", "PARAMETERS_FORMAT", "SYNERGISTS",
+           "CHANNEL_JOIN"]
 
 #: Muscles usually recorded without surface EMG (deep, or sharing a site with a recorded muscle)
 #: -> the recorded synergist(s) whose channel drives them (Rajagopal 2015 stems; side suffix
@@ -89,36 +95,22 @@ def _normalized_envelope(envelopes: TimeSeries, channel: str, peaks: Mapping[str
     return np.mean([envelopes.channel(c) / peaks[c] for c in parts], axis=0)
 
 
-
-def _frame_rate(p: PreparedTrial) -> float:
-    return float(1.0 / np.median(np.diff(p.frame_time)))
-
-
-def _as_files(trial) -> TrialFiles:
-    if isinstance(trial, TrialFiles):
-        return trial
-    if isinstance(trial, (str, Path)):
-        return trial_files(trial)
-    raise TypeError(f"a trial must be a C3D path, a TrialFiles or a PreparedTrial, got {type(trial).__name__}")
-
-
 class EMGDrivenModel:
     """EMG-driven musculoskeletal model with subject-specific calibration.
 
     Parameters
     ----------
-    model : str, os.PathLike or OsimModel
-        The OpenSim model (maximum isometric forces and nominal lengths are taken from it).
-    mapping : mapping model muscle -> EMG channel, optional
-        Default: channels recognised by name (:data:`._emg_driven_prepare.CHANNEL_ABBREVIATIONS`)
-        mapped to the muscles of ``side``.
+    mapping : mapping model muscle -> EMG channel
+        The muscles driven by EMG and the channel of each (required by :meth:`fit`;
+        :func:`myoforce.pipeline.emg_driven.default_mapping` recognises gait-lab channel names).
     side : {"l", "r"}, default "l"
     coordinates : sequence of str, default ("knee_angle_<side>",)
     hybrid : bool, default False
         Muscles spanning the coordinates without EMG get activations from static optimization on
         the moment the EMG-driven muscles leave (min squared tracking error + ``hybrid_weight``
         Σa², 0 <= a <= 1, per frame), in calibration and prediction (CEINMS hybrid mode).
-        Without it they are left out of the model.
+        Without it they are left out of the model. The candidates are the model muscles of
+        ``side`` (all of them if none has the suffix) that the trials have geometry for.
     activation_parameters : {"shared", "per_muscle"} or sequence of str, default "shared"
         Whether γ₁, γ₂, A and γ are one set for all muscles or one per muscle (for d see
         ``delay_mode``); a sequence names those calibrated per muscle, the others shared
@@ -133,17 +125,8 @@ class EMGDrivenModel:
         IPOPT starts at the best delay: the nominal initial guess plus ``n_starts - 1`` seeded
         random guesses inside the bounds.
     seed : int, default 0
-    envelope : str or EnvelopePipeline, default "hp30_lp6_o4"
-    lowpass : float or None, default 6.0 Hz
-        Kinematics/GRF low-pass for inverse dynamics and geometry.
-    flat_fraction : float, default 0.02
-        A channel whose envelope peak is below this fraction of the median channel peak is flat.
-    saturation_fraction : float, default 0.01
-        A channel with more than this fraction of samples at its extreme values is saturated.
     exclude_channels : sequence of str
         Channels never used.
-    body_mass : float, kg, optional
-        For RMSE / body mass; default the model's mass.
     hessian : {"gauss-newton", "limited-memory"}, default "gauss-newton"
         IPOPT's Hessian: 2 JᵀJ / N of the least-squares objective (exact first derivatives), or
         IPOPT's L-BFGS approximation.
@@ -171,17 +154,13 @@ class EMGDrivenModel:
         error). A float applies to every calibrated parameter; a mapping to the named ones.
     """
 
-    def __init__(self, model, *, mapping: Mapping[str, str] | None = None, side: str = "l",
+    def __init__(self, mapping: Mapping[str, str] | None = None, *, side: str = "l",
                  coordinates: Sequence[str] | None = None, hybrid: bool = False,
                  activation_parameters: str = "shared", delays: Sequence[int] = (10, 20, 30, 40),
-                 delay_mode: str = "shared",
-                 n_starts: int = 3, seed: int = 0, envelope="hp30_lp6_o4", lowpass: float | None = 6.0,
-                 flat_fraction: float = 0.02, saturation_fraction: float = 0.01,
-                 exclude_channels: Sequence[str] = (), body_mass: float | None = None, hessian: str = "gauss-newton",
-                 max_iterations: int = 300, hybrid_weight: float = 0.01,
+                 delay_mode: str = "shared", n_starts: int = 3, seed: int = 0, exclude_channels: Sequence[str] = (),
+                 hessian: str = "gauss-newton", max_iterations: int = 300, hybrid_weight: float = 0.01,
                  bounds: Mapping[str, tuple] | None = None, normalization: str = "calibration_peak",
                  regularization: float | Mapping[str, float] = 0.0, synergists="auto"):
-        self.model = model
         self.mapping = mapping
         self.side = side
         self.coordinates = coordinates
@@ -191,12 +170,7 @@ class EMGDrivenModel:
         self.delay_mode = delay_mode
         self.n_starts = n_starts
         self.seed = seed
-        self.envelope = envelope
-        self.lowpass = lowpass
-        self.flat_fraction = flat_fraction
-        self.saturation_fraction = saturation_fraction
         self.exclude_channels = exclude_channels
-        self.body_mass = body_mass
         self.hessian = hessian
         self.max_iterations = max_iterations
         self.hybrid_weight = hybrid_weight
@@ -206,7 +180,8 @@ class EMGDrivenModel:
         self.synergists = synergists
 
     # ------------------------------------------------------------------ validation
-    def _check_options(self):
+    def check_options(self) -> dict:
+        """Validate the options (ValueError, TypeError); returns the bounds with the overrides."""
         if self.side not in ("l", "r"):
             raise ValueError(f"side must be 'l' or 'r', got {self.side!r}")
         if isinstance(self.activation_parameters, str):
@@ -225,8 +200,6 @@ class EMGDrivenModel:
             raise ValueError(f"delays must be non-negative integers (EMG samples), got {self.delays!r}")
         if not (isinstance(self.n_starts, int) and self.n_starts >= 1):
             raise ValueError(f"n_starts must be an integer >= 1, got {self.n_starts!r}")
-        if not (0 < self.flat_fraction < 1) or not (0 < self.saturation_fraction < 1):
-            raise ValueError("flat_fraction and saturation_fraction must lie in (0, 1)")
         bounds = dict(PARAMETER_BOUNDS)
         for k, v in dict(self.bounds or {}).items():
             if k not in bounds:
@@ -266,46 +239,67 @@ class EMGDrivenModel:
                 out[k] = w
         return out
 
-    def _model(self):
-        """The OsimModel of ``self.model``, loaded once (fit, predict and the CLI's forward shank
-        reuse it) and again only when ``self.model`` is replaced."""
-        from ..model.osim import as_model
 
-        cached = getattr(self, "_loaded_model", None)
-        if cached is None or cached[0] is not self.model:
-            cached = (self.model, as_model(self.model))
-            self._loaded_model = cached
-        return cached[1]
+    def calibrated_coordinates(self) -> tuple:
+        """The coordinates whose moments the model fits (default ``knee_angle_<side>``)."""
+        return tuple(self.coordinates or (f"knee_angle_{self.side}",))
 
-    def _resolve_mapping(self, m, channels_in_first: Sequence[str]) -> dict:
-        names = set(m.muscle_names)
+    def muscle_channels(self, model_muscles: Sequence[str]) -> dict:
+        """Model muscle -> EMG channel of every muscle the model would drive: ``mapping``
+        without the ``exclude_channels``, plus the synergist-driven muscles (a joined channel name
+        ``"a+b"`` for several synergists). Channel checks (flat, saturated) come later, in
+        :meth:`fit`.
+
+        Parameters
+        ----------
+        model_muscles : sequence of str
+            Every muscle of the model.
+
+        Raises
+        ------
+        ValueError
+            No mapping.
+        ModelError
+            The mapping or ``synergists`` names a muscle the model lacks.
+        """
+        names = set(model_muscles)
         if self.mapping is None:
-            mapping = default_mapping(channels_in_first, m.muscle_names, self.side)
-            if not mapping:
-                raise ChannelError(f"no EMG channel of {list(channels_in_first)} is recognised as a muscle of model "
-                                   f"{m.name!r}; pass mapping={{muscle: channel}}")
-        else:
-            if not isinstance(self.mapping, Mapping):
-                raise TypeError(f"mapping must be a mapping muscle -> channel, got {type(self.mapping).__name__}")
-            mapping = dict(self.mapping)
-            absent = [mu for mu in mapping if mu not in names]
-            if absent:
-                raise ModelError(f"mapping names muscles that model {m.name!r} lacks: {absent}")
+            raise ValueError("EMGDrivenModel needs mapping={muscle: EMG channel} "
+                             "(myoforce.pipeline.emg_driven.default_mapping recognises gait-lab channel names)")
+        if not isinstance(self.mapping, Mapping):
+            raise TypeError(f"mapping must be a mapping muscle -> channel, got {type(self.mapping).__name__}")
+        mapping = dict(self.mapping)
+        absent = [mu for mu in mapping if mu not in names]
+        if absent:
+            raise ModelError(f"mapping names muscles that the model lacks: {absent}")
         mapping = {mu: ch for mu, ch in mapping.items()
                    if not set(_channel_parts(ch)) & set(self.exclude_channels)}
-        for target, source in self._synergist_pairs(m).items():
+        for target, source in self._synergist_pairs(model_muscles).items():
             # several synergists: the mean of those that are mapped (all of them when recorded)
             sources = [x for x in ((source,) if isinstance(source, str) else source) if x in mapping]
             if target not in mapping and sources:
                 mapping[target] = CHANNEL_JOIN.join(dict.fromkeys(mapping[x] for x in sources))
         return mapping
 
-    def _synergist_pairs(self, m) -> dict:
+    def recorded_channels(self, model_muscles: Sequence[str]) -> tuple:
+        """The recorded EMG channels :meth:`muscle_channels` uses (joined names split)."""
+        return tuple(_unique_parts(self.muscle_channels(model_muscles).values()))
+
+    def geometry_muscles(self, model_muscles: Sequence[str]) -> list:
+        """The muscles :meth:`fit` needs geometry for: those of :meth:`muscle_channels` and, in
+        hybrid mode, the candidates for static optimization (the model muscles of ``side``)."""
+        mapping = self.muscle_channels(model_muscles)
+        candidates = []
+        if self.hybrid:  # muscles without EMG that may span the coordinates
+            candidates = [mu for mu in model_muscles if mu.endswith(f"_{self.side}")] or list(model_muscles)
+        return list(dict.fromkeys(list(mapping) + candidates))
+
+    def _synergist_pairs(self, model_muscles: Sequence[str]) -> dict:
         """Target muscle -> recorded synergist, or tuple of synergists (model names), from ``synergists``."""
         s = self.synergists
         if s is None:
             return {}
-        names = set(m.muscle_names)
+        names = set(model_muscles)
         if isinstance(s, str):
             if s != "auto":
                 raise ValueError(f"synergists must be 'auto', None or a mapping muscle -> muscle, got {s!r}")
@@ -334,68 +328,69 @@ class EMGDrivenModel:
         absent = sorted({mu for t, src in out.items() for mu in ((t,) + ((src,) if isinstance(src, str) else src))
                          if mu not in names})
         if absent:
-            raise ModelError(f"synergists names muscles that model {m.name!r} lacks: {absent}")
+            raise ModelError(f"synergists names muscles that the model lacks: {absent}")
         return out
 
     # ------------------------------------------------------------------ fit
-    def fit(self, calibration_trials) -> "EMGDrivenModel":
-        """Calibrate on ``calibration_trials`` (C3D paths with sibling IK/GRF files, TrialFiles).
+    def fit(self, trials, muscles: MuscleParameters) -> "EMGDrivenModel":
+        """Calibrate on prepared trials.
 
-        Sets ``params_`` (:class:`EMGDrivenParameters`), ``calibration_report_``
-        (:class:`CalibrationReport`) and ``prepared_`` (the prepared trials). Returns self.
+        Parameters
+        ----------
+        trials : EMGDrivenTrial or sequence of EMGDrivenTrial
+            Calibration trials; each has the envelopes of the mapped channels and the geometry
+            of :meth:`geometry_muscles`, with the calibrated coordinates.
+        muscles : MuscleParameters
+            Every muscle of the model (the maximum isometric forces, optimal fiber and tendon
+            slack lengths ... of the driven muscles are taken from it; the names check the
+            mapping and resolve the synergists).
+
+        Sets ``params_`` (:class:`EMGDrivenParameters`) and ``calibration_report_``
+        (:class:`CalibrationReport`). Returns self.
 
         Raises
         ------
         ChannelError
-            A mapped EMG channel is missing from a trial.
+            A mapped EMG channel, a muscle's geometry or a coordinate's moment is missing from a trial.
         ModelError
-            The mapping names a muscle the model lacks, or a coordinate is not in the model.
+            The mapping names a muscle the model lacks.
         ValueError
-            Trials with different EMG rates; no usable muscle left.
+            Trials with different EMG or kinematics rates; no usable muscle left.
+        SolverError
+            The calibration produced non-finite parameters.
         """
         from ._emg_driven_casadi import calibrate
 
-        bounds = self._check_options()
+        bounds = self.check_options()
         activation_mode = (self.activation_parameters if isinstance(self.activation_parameters, str)
                            else tuple(self.activation_parameters))
-        trials = list(calibration_trials) if not isinstance(calibration_trials, (str, Path)) else [calibration_trials]
+        trials = [trials] if isinstance(trials, EMGDrivenTrial) else list(trials)
         if not trials:
             raise ValueError("fit needs at least one calibration trial")
-        t_prep = time.perf_counter()
-        m = self._model()
-        coords = tuple(self.coordinates or (f"knee_angle_{self.side}",))
-        for c in coords:
-            m.coordinate(c)  # ModelError if absent
-        files = [t.files if isinstance(t, PreparedTrial) else _as_files(t) for t in trials]
-        from ..io.c3d import read_c3d
-
-        first = read_c3d(files[0].c3d)
-        mapping = self._resolve_mapping(m, first.emg.labels if first.emg is not None else ())
+        for p in trials:
+            if not isinstance(p, EMGDrivenTrial):
+                raise TypeError(f"calibration trials must be EMGDrivenTrial, got {type(p).__name__}")
+        if not isinstance(muscles, MuscleParameters):
+            raise TypeError(f"muscles must be the model's MuscleParameters, got {type(muscles).__name__}")
+        coords = self.calibrated_coordinates()
+        model_muscles = tuple(muscles.names)
+        mapping = self.muscle_channels(model_muscles)
         channels = tuple(_unique_parts(mapping.values()))  # recorded channels (combined ones split)
-        candidates = []
-        if self.hybrid:  # muscles without EMG that may span the coordinates
-            candidates = [mu for mu in m.muscle_names if mu.endswith(f"_{self.side}")] or list(m.muscle_names)
-        geometry_muscles = list(dict.fromkeys(list(mapping) + candidates))
-        prepared = [t if isinstance(t, PreparedTrial) else
-                    prepare_trial(m, f, coordinates=coords, muscles=geometry_muscles, channels=channels,
-                                  envelope=self.envelope, lowpass=self.lowpass, flat_fraction=self.flat_fraction,
-                                  saturation_fraction=self.saturation_fraction)
-                    for t, f in zip(trials, files)]
-        for p in prepared:
+        for p in trials:
             absent = [ch for ch in channels if ch not in p.envelopes.labels]
             if absent:
                 raise ChannelError(f"trial {p.name}: mapped EMG channel(s) {absent} missing "
                                    f"(the trial has {list(p.envelopes.labels)})")
-        rates = {p.name: p.emg_rate for p in prepared}
+        rates = {p.name: p.emg_rate for p in trials}
         if max(rates.values()) - min(rates.values()) > 1e-6 * max(rates.values()):
             raise ValueError(f"calibration trials have different EMG rates {rates} Hz; the delay d is in EMG "
                              "samples, so resample the EMG to one rate first")
-        frates = {p.name: _frame_rate(p) for p in prepared}
+        frates = {p.name: p.frame_rate for p in trials}
         if max(frates.values()) - min(frates.values()) > 1e-3 * max(frates.values()):
             raise ValueError(f"calibration trials have different kinematics rates {frates} Hz; the neural filter runs "
                              "on the frame grid, so resample the kinematics to one rate first")
         excluded = {}
-        for p in prepared:
+        for p in trials:
             for mu, ch in mapping.items():
                 for part in _channel_parts(ch):
                     q = p.quality.get(part, "ok")
@@ -403,35 +398,36 @@ class EMGDrivenModel:
                         excluded[mu] = f"channel {part!r} is {q} in trial {p.name}"
         for mu, why in excluded.items():
             warnings.warn(f"EMG-driven: muscle {mu!r} excluded: {why}", DataQualityWarning, stacklevel=2)
-        muscles = tuple(mu for mu in mapping if mu not in excluded)
+        driven = tuple(mu for mu in mapping if mu not in excluded)
         synergists = {}
-        for t, src in self._synergist_pairs(m).items():
+        for t, src in self._synergist_pairs(model_muscles).items():
             sources = [x for x in ((src,) if isinstance(src, str) else src) if x in mapping]
-            if t in muscles and sources and mapping[t] == CHANNEL_JOIN.join(dict.fromkeys(mapping[x] for x in sources)):
+            if t in driven and sources and mapping[t] == CHANNEL_JOIN.join(dict.fromkeys(mapping[x] for x in sources)):
                 synergists[t] = sources[0] if isinstance(src, str) else sources
-        if not muscles:
+        if not driven:
             raise ValueError(f"no usable EMG-driven muscle left (excluded: {excluded})")
-        mus_channels = tuple(mapping[mu] for mu in muscles)
-        peaks = {ch: float(max(np.max(p.envelopes.channel(ch)) for p in prepared))
+        mus_channels = tuple(mapping[mu] for mu in driven)
+        peaks = {ch: float(max(np.max(p.envelopes.channel(ch)) for p in trials))
                  for ch in _unique_parts(mus_channels)}
-        from ..model.muscle_parameters import read_muscle_parameters
-
-        allp = read_muscle_parameters(m)
-        mp = allp.subset(muscles)
+        mp = muscles.subset(driven)
+        for p in trials:
+            p.moments(coords)  # ChannelError for a coordinate without moments
         # identifiability: spans a calibrated coordinate in some frame of some trial
-        idx_all = {mu: i for i, mu in enumerate(prepared[0].muscles)}
-        span = np.array([any(np.any(np.abs(p.moment_arms[:, idx_all[mu], :]) > 1e-6) for p in prepared) for mu in muscles])
+        def spans(mu):
+            return any(np.any(np.abs(p.moment_arms([mu], coords)) > 1e-6) for p in trials)
+
+        span = np.array([spans(mu) for mu in driven])
         unmeasured = ()
         if self.hybrid:
             measured = set(mapping)
-            unmeasured = tuple(mu for mu in prepared[0].muscles if (mu not in measured or mu in excluded)
-                               and any(np.any(np.abs(p.moment_arms[:, idx_all[mu], :]) > 1e-6) for p in prepared))
-        up = allp.subset(unmeasured) if unmeasured else None
-        arrays = [self._trial_arrays(p, muscles, mus_channels, self._peaks(p, mus_channels, peaks, self.normalization),
-                                     unmeasured)
-                  for p in prepared]
+            unmeasured = tuple(mu for mu in self.geometry_muscles(model_muscles) if mu in trials[0].muscles
+                               and (mu not in measured or mu in excluded) and spans(mu))
+        up = muscles.subset(unmeasured) if unmeasured else None
+        arrays = [self._trial_arrays(p, driven, mus_channels, self._peaks(p, mus_channels, peaks, self.normalization),
+                                     unmeasured, coords)
+                  for p in trials]
         data = CalibrationData(
-            trials=tuple(arrays), muscles=muscles, coordinates=coords,
+            trials=tuple(arrays), muscles=driven, coordinates=coords,
             max_isometric_force=mp.max_isometric_force, optimal_fiber_length=mp.optimal_fiber_length,
             tendon_slack_length=mp.tendon_slack_length, pennation_angle_at_optimal=mp.pennation_angle_at_optimal,
             max_contraction_velocity=mp.max_contraction_velocity, identifiable=span,
@@ -446,26 +442,19 @@ class EMGDrivenModel:
             unmeasured_max_contraction_velocity=None if up is None else up.max_contraction_velocity,
             unmeasured_damping=float(bounds["damping"][2]), hybrid_weight=float(self.hybrid_weight),
             regularization=self._regularization_weights())
-        prep_seconds = time.perf_counter() - t_prep
         result = backends.call_with_casadi(calibrate, data)
         params = result["parameters"]
         for k, v in params.items():
             if not np.all(np.isfinite(v)):
-                from ..errors import SolverError
-
                 raise SolverError(f"EMG-driven calibration produced non-finite {k}: {v}")
         if not result["success"]:
             warnings.warn(f"EMG-driven calibration: IPOPT status {result['status']!r} in the best run",
                           ConvergenceWarning, stacklevel=2)
-        options = {"envelope": self.envelope if isinstance(self.envelope, str) else repr(self.envelope),
-                   "lowpass_hz": self.lowpass, "side": self.side, "hybrid": bool(self.hybrid),
+        options = {"side": self.side, "hybrid": bool(self.hybrid),
                    "hybrid_weight": float(self.hybrid_weight), "activation_parameters":
                        activation_mode if isinstance(activation_mode, str) else list(activation_mode),
                    "delay_mode": self.delay_mode, "normalization": self.normalization, "synergists": synergists,
-                   "regularization": self._regularization_weights(),
-                   "flat_fraction": self.flat_fraction, "saturation_fraction": self.saturation_fraction,
-                   "model": str(getattr(m, "path", "")), "body_mass": float(self.body_mass or m.mass),
-                   "filter_rate_hz": _frame_rate(prepared[0]),
+                   "regularization": self._regularization_weights(), "filter_rate_hz": trials[0].frame_rate,
                    "unmeasured_damping": float(bounds["damping"][2]), "bounds": {k: list(v) for k, v in bounds.items()}}
         unmeasured_d = {}
         if unmeasured:
@@ -474,13 +463,12 @@ class EMGDrivenModel:
                             "pennation_angle_at_optimal": up.pennation_angle_at_optimal,
                             "max_contraction_velocity": up.max_contraction_velocity}
         self.params_ = EMGDrivenParameters(
-            muscles=muscles, channels=mus_channels, delay_samples=int(result["delay"]),
-            muscle_delay_samples=np.asarray(result["muscle_delays"], dtype=int), emg_rate=float(prepared[0].emg_rate),
+            muscles=driven, channels=mus_channels, delay_samples=int(result["delay"]),
+            muscle_delay_samples=np.asarray(result["muscle_delays"], dtype=int), emg_rate=float(trials[0].emg_rate),
             emg_peaks=peaks, max_isometric_force=mp.max_isometric_force, optimal_fiber_length=mp.optimal_fiber_length,
             tendon_slack_length=mp.tendon_slack_length, pennation_angle_at_optimal=mp.pennation_angle_at_optimal,
             max_contraction_velocity=mp.max_contraction_velocity, coordinates=coords, identifiable=span,
             unmeasured=unmeasured_d, options=options, **{k: np.asarray(params[k]) for k in PARAMETER_NAMES})
-        self.prepared_ = prepared
         at_bounds = [(name, "lower" if lo else "upper", float(v))
                      for name, lo, hi, v in zip(result["free"], result["at_lower"], result["at_upper"], result["free_values"])
                      if lo or hi]
@@ -493,22 +481,16 @@ class EMGDrivenModel:
                 if free_mask[i] and free_mask[j] and abs(corr[i, j]) > _HIGH_CORRELATION:
                     pairs.append((names[i], names[j], float(corr[i, j])))
         pairs.sort(key=lambda t: -abs(t[2]))
-        metrics = {}
-        for p in prepared:
-            pred = self._predict_prepared(p)
-            metrics[p.name] = pred.metrics
         self.calibration_report_ = CalibrationReport(
-            trials=tuple(p.name for p in prepared), objective=result["objective"], success=result["success"],
+            trials=tuple(p.name for p in trials), objective=result["objective"], success=result["success"],
             status=result["status"], starts=result["starts"], at_bounds=at_bounds, high_correlations=pairs,
-            excluded=excluded, not_identifiable=tuple(mu for mu, s in zip(muscles, span) if not s),
+            excluded=excluded, not_identifiable=tuple(mu for mu, s in zip(driven, span) if not s),
             jacobian_rank=result["jacobian_rank"], n_free=len(names), seconds=float(result["seconds"]),
-            preparation_seconds=prep_seconds, metrics=metrics,
-            time_alignment={p.name: f"{p.time_offset:+.5f} s ({p.time_offset_source})" for p in prepared},
             tracking_objective=float(result["tracking_objective"]), synergists=synergists)
         return self
 
     @staticmethod
-    def _peaks(p: PreparedTrial, channels, calibration_peaks: Mapping[str, float], normalization: str) -> dict:
+    def _peaks(p: EMGDrivenTrial, channels, calibration_peaks: Mapping[str, float], normalization: str) -> dict:
         """The envelope divisor of each channel for trial ``p`` (V): the calibration peaks, or
         (``"trial_peak"``) the trial's own envelope peaks."""
         if normalization != "trial_peak":
@@ -521,67 +503,60 @@ class EMGDrivenModel:
         return out
 
     @staticmethod
-    def _trial_arrays(p: PreparedTrial, muscles, channels, peaks, unmeasured) -> TrialArrays:
-        idx = {mu: i for i, mu in enumerate(p.muscles)}
-        cols = [idx[mu] for mu in muscles]
+    def _trial_arrays(p: EMGDrivenTrial, muscles, channels, peaks, unmeasured, coordinates) -> TrialArrays:
         emg = np.column_stack([_normalized_envelope(p.envelopes, ch, peaks) for ch in channels])
         fi, fw = p.frame_positions()
-        ucols = [idx[mu] for mu in unmeasured]
         return TrialArrays(
-            name=p.name, emg=emg, frame_index=fi, frame_weight=fw, lengths=p.lengths[:, cols],
-            velocities=p.velocities[:, cols], moment_arms=p.moment_arms[:, cols, :], id_moments=p.id_moments,
-            unmeasured_lengths=p.lengths[:, ucols] if ucols else None,
-            unmeasured_velocities=p.velocities[:, ucols] if ucols else None,
-            unmeasured_moment_arms=p.moment_arms[:, ucols, :] if ucols else None)
+            name=p.name, emg=emg, frame_index=fi, frame_weight=fw, lengths=p.lengths(muscles),
+            velocities=p.velocities(muscles), moment_arms=p.moment_arms(muscles, coordinates),
+            id_moments=p.moments(coordinates),
+            unmeasured_lengths=p.lengths(unmeasured) if unmeasured else None,
+            unmeasured_velocities=p.velocities(unmeasured) if unmeasured else None,
+            unmeasured_moment_arms=p.moment_arms(unmeasured, coordinates) if unmeasured else None)
 
     # ------------------------------------------------------------------ predict
     def _check_fitted(self):
         if not hasattr(self, "params_"):
-            raise ValueError("EMGDrivenModel is not fitted: call fit(calibration_trials) first "
+            raise ValueError("EMGDrivenModel is not fitted: call fit(calibration_trials, muscles) first "
                              "(or EMGDrivenModel.from_parameters)")
 
     @classmethod
-    def from_parameters(cls, params: EMGDrivenParameters, model=None) -> "EMGDrivenModel":
-        """A fitted model from saved parameters (``model`` defaults to the calibrated model's path)."""
+    def from_parameters(cls, params: EMGDrivenParameters) -> "EMGDrivenModel":
+        """A fitted model from calibrated parameters (e.g. read from a parameter file)."""
+        if not isinstance(params, EMGDrivenParameters):
+            raise TypeError(f"params must be EMGDrivenParameters, got {type(params).__name__}")
         o = params.options
-        self = cls(model if model is not None else o.get("model"), mapping=dict(zip(params.muscles, params.channels)),
-                   side=o.get("side", "l"), coordinates=params.coordinates, hybrid=bool(o.get("hybrid", False)),
-                   envelope=o.get("envelope", "hp30_lp6_o4"), lowpass=o.get("lowpass_hz", 6.0),
-                   flat_fraction=o.get("flat_fraction", 0.02), saturation_fraction=o.get("saturation_fraction", 0.01),
-                   body_mass=o.get("body_mass"), hybrid_weight=o.get("hybrid_weight", 0.01),
+        self = cls(dict(zip(params.muscles, params.channels)), side=o.get("side", "l"), coordinates=params.coordinates,
+                   hybrid=bool(o.get("hybrid", False)), hybrid_weight=o.get("hybrid_weight", 0.01),
                    normalization=o.get("normalization", "calibration_peak"),
                    regularization=o.get("regularization", 0.0))
         self.params_ = params
         return self
 
-    def predict(self, trial) -> EMGDrivenPrediction:
-        """Model moments, activations and forces of ``trial`` (C3D path, TrialFiles or PreparedTrial).
+    def predict(self, trial: EMGDrivenTrial) -> EMGDrivenPrediction:
+        """Model moments, excitations, activations and forces of a prepared trial.
+
+        Parameters
+        ----------
+        trial : EMGDrivenTrial
+            With the envelopes of the calibrated channels and the geometry of the calibrated
+            muscles (and, hybrid, of the static-optimization muscles) about the calibrated
+            coordinates.
 
         Raises
         ------
         ChannelError
-            A calibrated muscle's channel is missing from the trial.
+            A calibrated channel, a muscle's geometry or a coordinate's moment is missing.
         ValueError
-            The trial's EMG rate differs from the calibration's.
+            The trial's EMG or kinematics rate differs from the calibration's.
         """
-        self._check_fitted()
-        P = self.params_
-        if isinstance(trial, PreparedTrial):
-            p = trial
-        else:
-            m = self._model()
-            muscles = list(dict.fromkeys(list(P.muscles) + list(P.unmeasured.get("names", []))))
-            p = prepare_trial(m, _as_files(trial), coordinates=P.coordinates, muscles=muscles,
-                              channels=_unique_parts(P.channels),
-                              envelope=P.options.get("envelope", "hp30_lp6_o4"), lowpass=P.options.get("lowpass_hz", 6.0),
-                              flat_fraction=P.options.get("flat_fraction", 0.02),
-                              saturation_fraction=P.options.get("saturation_fraction", 0.01))
-        return self._predict_prepared(p)
-
-    def _predict_prepared(self, p: PreparedTrial) -> EMGDrivenPrediction:
         from ..muscle.hill_improved import HillMuscleImprovedLloydBesier2003
 
+        self._check_fitted()
+        if not isinstance(trial, EMGDrivenTrial):
+            raise TypeError(f"predict expects an EMGDrivenTrial, got {type(trial).__name__}")
         P = self.params_
+        p = trial
         if abs(p.emg_rate - P.emg_rate) > 1e-6 * P.emg_rate:
             raise ValueError(f"trial {p.name}: EMG at {p.emg_rate:g} Hz but the model was calibrated at "
                              f"{P.emg_rate:g} Hz (the delay is in samples)")
@@ -591,13 +566,11 @@ class EMGDrivenModel:
         bad = {ch: q for ch, q in p.quality.items() if q != "ok" and ch in _unique_parts(P.channels)}
         if bad:
             warnings.warn(f"trial {p.name}: channels {bad} look unusable; their muscles are still driven by them",
-                          DataQualityWarning, stacklevel=3)
-        idx = {mu: i for i, mu in enumerate(p.muscles)}
-        try:
-            cols = [idx[mu] for mu in P.muscles]
-        except KeyError as exc:
-            raise ChannelError(f"trial {p.name}: no geometry for muscle {exc}") from None
-        rate = _frame_rate(p)
+                          DataQualityWarning, stacklevel=2)
+        lmt, vmt = p.lengths(P.muscles), p.velocities(P.muscles)
+        arms = p.moment_arms(P.muscles, P.coordinates)
+        id_moments = p.moments(P.coordinates)
+        rate = p.frame_rate
         expected = P.options.get("filter_rate_hz")
         if expected and abs(rate - expected) > 1e-3 * expected:
             raise ValueError(f"trial {p.name}: kinematics at {rate:g} Hz but the neural filter was calibrated on "
@@ -606,9 +579,9 @@ class EMGDrivenModel:
         emg = np.column_stack([_normalized_envelope(p.envelopes, ch, peaks) for ch in P.channels])
         fi, fw = p.frame_positions()
         e, n_warm = filter_input(emg, fi, fw, P.muscle_delay_samples)
-        u = neural_activation_filter(e * P.coefficient, P.gamma1, P.gamma2, 0)[n_warm:]
+        excitation = e * P.coefficient
+        u = neural_activation_filter(excitation, P.gamma1, P.gamma2, 0)[n_warm:]
         a = activation_shape(u, P.shape_factor)
-        lmt, vmt, arms = p.lengths[:, cols], p.velocities[:, cols], p.moment_arms[:, cols, :]
         forces = np.empty_like(a)
         for j in range(len(P.muscles)):
             hill = HillMuscleImprovedLloydBesier2003(damping=float(P.damping[j]),
@@ -621,28 +594,26 @@ class EMGDrivenModel:
                 max_contraction_velocity=P.max_contraction_velocity[j])
         M = np.einsum("fm,fmc->fc", forces, arms)
         names = list(P.muscles)
-        acts = [a]
-        frc = [forces]
+        excs, acts, frc = [excitation[n_warm:]], [a], [forces]
         if P.unmeasured.get("names"):
-            au, fu, Mu = self._hybrid(p, M, idx)
+            au, fu, Mu = self._hybrid(p, M, id_moments)
             M = M + Mu
             names += list(P.unmeasured["names"])
+            excs.append(au)
             acts.append(au)
             frc.append(fu)
         t = p.frame_time
         labels, values = [], []
-        metrics = {}
-        mass = float(P.options.get("body_mass") or self.body_mass or 75.0)
         for k, c in enumerate(P.coordinates):
             labels += [f"{c}_model", f"{c}_id"]
-            values += [M[:, k], p.id_moments[:, k]]
-            metrics[c] = moment_metrics(M[:, k], p.id_moments[:, k], body_mass=mass)
+            values += [M[:, k], id_moments[:, k]]
         moments = TimeSeries(t, np.column_stack(values), labels, "N*m", frame="opensim", name=f"{p.name} moments")
+        excitations = TimeSeries(t, np.hstack(excs), names, "1", name=f"{p.name} excitations")
         activations = TimeSeries(t, np.hstack(acts), names, "1", name=f"{p.name} activations")
         forces_ts = TimeSeries(t, np.hstack(frc), names, "N", name=f"{p.name} forces")
-        return EMGDrivenPrediction(p.name, moments, activations, forces_ts, metrics, p)
+        return EMGDrivenPrediction(p.name, moments, excitations, activations, forces_ts)
 
-    def _hybrid(self, p: PreparedTrial, M_emg: np.ndarray, idx: dict):
+    def _hybrid(self, p: EMGDrivenTrial, M_emg: np.ndarray, id_moments: np.ndarray):
         """Static optimization of the unmeasured muscles on the remaining moment, frame by frame."""
         from scipy.optimize import lsq_linear
 
@@ -650,8 +621,8 @@ class EMGDrivenModel:
 
         P = self.params_
         U = P.unmeasured
-        ucols = [idx[mu] for mu in U["names"]]
-        lmt, vmt, arms = p.lengths[:, ucols], p.velocities[:, ucols], p.moment_arms[:, ucols, :]
+        names = list(U["names"])
+        lmt, vmt, arms = p.lengths(names), p.velocities(names), p.moment_arms(names, P.coordinates)
         kw = dict(max_isometric_force=U["max_isometric_force"], optimal_fiber_length=U["optimal_fiber_length"],
                   tendon_slack_length=U["tendon_slack_length"], pennation_angle_at_optimal=U["pennation_angle_at_optimal"],
                   max_contraction_velocity=U["max_contraction_velocity"],
@@ -660,13 +631,13 @@ class EMGDrivenModel:
         f1 = hill_forces(np.ones_like(lmt), lmt, vmt, **kw)
         active = f1 - f0
         w = float(P.options.get("hybrid_weight", 0.01))
-        n_u = len(ucols)
-        scale = np.max(np.abs(p.id_moments), axis=0)
+        n_u = len(names)
+        scale = np.max(np.abs(id_moments), axis=0)
         scale = np.where(scale > 0, scale, 1.0)
         au = np.zeros_like(lmt)
         for f in range(lmt.shape[0]):
             K = (active[f][:, None] * arms[f]).T / scale[:, None]  # (n_coords, n_u)
-            rem = (p.id_moments[f] - M_emg[f] - f0[f] @ arms[f]) / scale
+            rem = (id_moments[f] - M_emg[f] - f0[f] @ arms[f]) / scale
             A = np.vstack([K, math.sqrt(w) * np.eye(n_u)])
             b = np.concatenate([rem, np.zeros(n_u)])
             au[f] = lsq_linear(A, b, bounds=(0.0, 1.0), method="bvls").x

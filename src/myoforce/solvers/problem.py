@@ -53,7 +53,9 @@ class MuscleProblem:
     actuators : sequence of CoordinateActuatorSpec
         Reserve and residual actuators (see :mod:`myoforce.solvers.actuators`).
     emg : TimeSeries, optional
-        Normalized EMG envelopes (1), one channel per muscle they are measured on.
+        EMG envelopes, on the frames or at their own rate over a span that covers the frames:
+        normalized (1) with one channel per muscle they are measured on, or (the EMG-driven
+        model, which needs the EMG rate) in V with one channel per recorded channel.
     floating_base : sequence of str
         Coordinates of the floating base (``pelvis_tx`` ...). Muscles cannot balance them; they
         are tracked only when an actuator acts on them (residual actuators), otherwise dropped
@@ -185,8 +187,8 @@ def _prepare(p: MuscleProblem) -> PreparedProblem:
     _check_grid(geo.time, "geometry")
     if p.kinematics is not None:
         _check_grid(p.kinematics.time, "kinematics")
-    if p.emg is not None:
-        _check_grid(p.emg.time, "EMG")
+    if p.emg is not None and not (p.emg.time[0] <= t[0] + 1e-6 and p.emg.time[-1] >= t[-1] - 1e-6):
+        _check_grid(p.emg.time, "EMG")  # neither on the frames nor covering them
 
     # moments channel -> coordinate name
     mom_coords = tuple(_strip(x) for x in mom.labels)

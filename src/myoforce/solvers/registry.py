@@ -59,6 +59,12 @@ def _by_path(target: str, **preset):
     return make
 
 
+def _emg_driven(**options):
+    from .emg_driven_solver import EMGDrivenSolver
+
+    return EMGDrivenSolver(**options)
+
+
 #: registry name -> factory taking the solver's keyword options
 SOLVERS: dict[str, Callable] = {
     "so-I": _so("force", "so-I"),
@@ -70,6 +76,7 @@ SOLVERS: dict[str, Callable] = {
     "phy2": _phy(2),
     "phy3": _phy(3),
     "synergy": _synergy,
+    "emg-driven": _emg_driven,  # needs parameters= (a calibrated EMGDrivenModel) and problem.emg
     # whole-trial optimal control (issue 14): MocoInverse's problem, without and with EMG tracking
     "dynamic-inverse": _by_path("myoforce.optimal_control.dynamic_inverse:DynamicInverse", name="dynamic-inverse"),
     "dynamic-inverse-emg": _by_path("myoforce.optimal_control.dynamic_inverse:DynamicInverse",
