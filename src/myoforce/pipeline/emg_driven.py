@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -65,7 +66,8 @@ __all__ = [
     "calibrate_emg_driven", "predict_emg_driven", "EMGDrivenCalibration", "EMGDrivenPredictionResult",
     "TrialFiles", "PreparedTrial", "trial_files", "prepare_trial", "kinematics_time_offset", "channel_quality",
     "default_mapping", "CHANNEL_ABBREVIATIONS", "moment_metrics", "prediction_metrics", "shank_agreement",
-    "write_parameters", "read_parameters", "write_calibration", "write_prediction", "METRIC_UNITS",
+    "write_parameters", "read_parameters", "write_calibration", "write_prediction", "prediction_markdown",
+    "METRIC_UNITS", "CONTACT_THRESHOLD", "DEFAULT_BODY_MASS",
 ]
 
 #: Units of the moment metrics (``metrics.json`` -> ``units``).
@@ -353,8 +355,6 @@ def moment_metrics(model_moment, id_moment, *, body_mass: float) -> dict:
         ``R`` (Pearson), ``ME`` (mean error, N*m), ``RMSE`` (N*m), ``RMSE_per_body_mass``
         (N*m/kg), ``nRMSE_percent_of_peak`` (100 RMSE / max |M_ID|).
     """
-    import math
-
     from ..validation.metrics import mean_error, nrmse, pearson_r, rmse
 
     est = np.asarray(model_moment, dtype=float)
