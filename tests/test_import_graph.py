@@ -21,10 +21,6 @@ import re
 from collections import defaultdict
 from pathlib import Path
 
-import pytest
-
-# issue 11 in progress: the three rules fail on main until the application-layer redesign lands
-_OPEN = pytest.mark.xfail(strict=True, reason="issue 11: the redesign that removes these imports is in progress")
 
 _REPO = Path(__file__).resolve().parents[1]
 _SRC = _REPO / "src" / "myoforce"
@@ -125,7 +121,6 @@ def test_stage_order_names_every_package():
     assert not missing, f"stages not placed in docs/architecture.md's stage-order block: {missing}"
 
 
-@_OPEN
 def test_no_import_against_the_stage_order():
     order = stage_order()
     rank = {s: i for i, s in enumerate(order)}
@@ -153,7 +148,6 @@ def test_no_import_cycles():
     assert not cycles, f"import cycles: {cycles}"
 
 
-@_OPEN
 def test_no_cross_package_private_import():
     bad = []
     for importer, imported, name, where in import_edges():

@@ -273,17 +273,25 @@ def _knee_couplers(osim, om, state, knee: str) -> list:
     return on_knee
 
 
-def _external_loads(m, kin: Kinematics, kind: str, data, *, lowpass, filter_order, threshold, assignment, feet):
-    """(time, loads) as :func:`~myoforce.model.id.inverse_dynamics` applies them (same assignment,
-    filter, masking)."""
-    from .external_loads import applied_loads, assign_plates, lowpass_plates, plates_from_mot
-    from .ik import _uniform_step
+def _loads_on(prepared, bodies) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(time (n,), force (n, 3) N, moment about the ground origin (n, 3) N*m): the sum of the
+    prepared external loads (:func:`~myoforce.model.external_loads.prepare_external_loads`,
+    automatic mode: force and point in ground, columns ``<prefix>force_v[xyz]``,
+    ``<prefix>force_p[xyz]``, ``<prefix>torque_[xyz]``) on ``bodies``."""
+    from .external_loads import external_loads_bodies, read_storage
 
-    plates = plates_from_mot(data, threshold=threshold) if kind == "table" else data
-    assignments = assign_plates(m, kin.coordinates, plates, feet=feet, threshold=threshold, assignment=assignment)
-    if lowpass is not None:
-        plates = lowpass_plates(plates, _uniform_step(plates[0].time), lowpass, filter_order)
-    return applied_loads(plates, assignments, threshold)
+    table = read_storage(prepared.mot)
+    t = np.asarray(table.time, dtype=float)
+    F, Mo = np.zeros((t.size, 3)), np.zeros((t.size, 3))
+    for _name, body, ident in external_loads_bodies(prepared.xml):
+        if body not in bodies:
+            continue
+        pre = ident[: -len("force_v")]
+        col = lambda stem: np.column_stack([table.channel(f"{pre}{stem}{a}") for a in "xyz"])
+        f = col("force_v")
+        F += f
+        Mo += np.cross(col("force_p"), f) + col("torque_")
+    return t, F, Mo
 
 
 def shank_foot_inputs(model, kinematics: Kinematics, grf, *, side: str = "l", coordinate: str | None = None,
@@ -326,7 +334,7 @@ def shank_foot_inputs(model, kinematics: Kinematics, grf, *, side: str = "l", co
         Kinematics lacking the knee or another unlocked model coordinate.
     """
     from ..backends import import_opensim
-    from .external_loads import read_grf_source, write_external_loads
+    from .external_loads import prepare_external_loads, read_grf_source
     from .id import _check_names, _check_spans, mobility_order, enforce_coupled_coordinates
     from .osim import quiet_opensim, as_model
 
@@ -344,12 +352,10 @@ def shank_foot_inputs(model, kinematics: Kinematics, grf, *, side: str = "l", co
         raise ValueError(f"kinematics lack coordinate {knee!r} (they have {', '.join(kinematics.names[:12])}...)")
     kin = _check_names(kinematics, m, "raise")
     kin = enforce_coupled_coordinates(m, kin)
-    t_grf, loads = None, {}
+    data = gname = None
     if grf is not None:
         kind, data, gname = read_grf_source(grf, lab_to_opensim=lab_to_opensim)
         kin = _check_spans(kin, data[0].time if kind == "plates" else data.time, gname)
-        t_grf, loads = _external_loads(m, kin, kind, data, lowpass=lowpass, filter_order=filter_order,
-                                       threshold=threshold, assignment=assignment, feet=feet)
 
     om = m.fresh(initialize=False)  # initialized once, below, with the loads
     ocs = om.updCoordinateSet()
@@ -362,13 +368,19 @@ def shank_foot_inputs(model, kinematics: Kinematics, grf, *, side: str = "l", co
             f.set_appliesForce(False)  # muscles: their moment is the driving moment
     tmp = Path(tempfile.mkdtemp(prefix="myoforce_knee_"))
     try:
+        # the preparation inverse dynamics uses (same assignment, filter, masking)
+        loads = prepare_external_loads(m, kin.coordinates, data, None, tmp, lowpass=lowpass, threshold=threshold,
+                                       assignment=assignment, feet=feet, filter_order=filter_order,
+                                       source_name=gname)
         with quiet_opensim(osim):
-            if loads:
-                xml, mot = write_external_loads(tmp, t_grf, loads)
-                el = osim.ExternalLoads(str(xml), True)
-                el.setDataFileName(str(mot))
+            if loads.xml is not None:
+                el = osim.ExternalLoads(str(loads.xml), True)
+                el.setDataFileName(str(loads.mot))
                 om.addModelComponent(el)
             state = om.initSystem()  # the loads' data are read here
+        if loads.xml is not None:  # the ground reactions on the shank and foot, read before the files go
+            child = om.getCoordinateSet().get(knee).getJoint().getChildFrame().findBaseFrame().getName()
+            applied = _loads_on(loads, set(_outboard_bodies(om, child)))
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     couplers = _knee_couplers(osim, om, state, knee)
@@ -387,13 +399,8 @@ def shank_foot_inputs(model, kinematics: Kinematics, grf, *, side: str = "l", co
     t = np.asarray(kin.time, dtype=float)
     q_k, u_k = kin.coordinates.channel(knee), kin.speeds.channel(knee)
     com = np.array([dyn.centre_of_mass(float(ti), float(qi)) for ti, qi in zip(t, q_k)])
-    if loads:
-        F = np.zeros((t_grf.size, 3))
-        Mo = np.zeros((t_grf.size, 3))
-        for (_plate, body), d in loads.items():
-            if body in bodies:
-                F += d["force"]
-                Mo += np.cross(d["point"], d["force"]) + d["torque"]
+    if loads.xml is not None:
+        t_grf, F, Mo = applied
     else:
         t_grf, F, Mo = t[[0, -1]], np.zeros((2, 3)), np.zeros((2, 3))
     return ShankFootInputs(time=t, knee_angle=np.asarray(q_k, dtype=float), knee_speed=np.asarray(u_k, dtype=float),

@@ -60,6 +60,7 @@ from ._emg_driven_results import (
     EMGDrivenPrediction,
 )
 from ._emg_driven_trial import EMGDrivenTrial
+from .solution import muscle_generalized_forces
 
 __all__ = ["EMGDrivenModel", "EMGDrivenTrial", "EMGDrivenParameters", "CalibrationReport",
            "EMGDrivenPrediction", "PARAMETER_BOUNDS", "PARAMETER_NAMES", "PARAMETERS_FORMAT", "SYNERGISTS",
@@ -592,7 +593,7 @@ class EMGDrivenModel:
                 tendon_slack_length=P.tendon_slack_length[j] * P.tendon_slack_length_scale[j],
                 pennation_angle_at_optimal=P.pennation_angle_at_optimal[j],
                 max_contraction_velocity=P.max_contraction_velocity[j])
-        M = np.einsum("fm,fmc->fc", forces, arms)
+        M = muscle_generalized_forces(arms, forces)
         names = list(P.muscles)
         excs, acts, frc = [excitation[n_warm:]], [a], [forces]
         if P.unmeasured.get("names"):
@@ -642,4 +643,4 @@ class EMGDrivenModel:
             b = np.concatenate([rem, np.zeros(n_u)])
             au[f] = lsq_linear(A, b, bounds=(0.0, 1.0), method="bvls").x
         fu = f0 + au * active
-        return au, fu, np.einsum("fm,fmc->fc", fu, arms)
+        return au, fu, muscle_generalized_forces(arms, fu)

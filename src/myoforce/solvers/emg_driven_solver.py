@@ -19,7 +19,7 @@ from ..errors import ChannelError
 from . import _qp
 from .emg_driven import CHANNEL_JOIN, EMGDrivenModel, EMGDrivenParameters, EMGDrivenTrial
 from .problem import MuscleProblem
-from .solution import STATUS_INFEASIBLE, STATUS_OPTIMAL
+from .solution import STATUS_INFEASIBLE, STATUS_OPTIMAL, muscle_generalized_forces
 from .static_optimization import _Solver, actuator_bounds, assemble_solution
 
 __all__ = ["EMGDrivenSolver"]
@@ -95,7 +95,7 @@ class EMGDrivenSolver(_Solver):
                                     None if geo.flagged is None else geo.flagged[:, cols])
         prep = dataclasses.replace(problem, geometry=sub, emg=None).prepare()
         forces = np.asarray(pred.forces.values)
-        rest = prep.tau - np.einsum("fmc,fm->fc", prep.moment_arms, forces)
+        rest = prep.tau - muscle_generalized_forces(prep.moment_arms, forces)
         n_f = prep.n_frames
         if prep.n_actuators:  # the actuators take what the model leaves
             fopt = np.array([a.optimal_force for a in prep.actuators], dtype=float)
