@@ -32,7 +32,7 @@ def add_parser(subparsers) -> None:
     c.add_argument("--trials", required=True, nargs="+", metavar="T.c3d",
                    help="calibration trials (C3D); each needs <stem>_kinematics.mot and <stem>_kinetics.mot "
                         "next to it (or --kinematics/--grf) and <stem>.trc for the time alignment")
-    c.add_argument("--kinematics", nargs="+", default=None, metavar="IK.mot",
+    c.add_argument("--kinematics", nargs="+", default=None, metavar="ik.mot",
                    help="IK .mot per trial, in the order of --trials (default <stem>_kinematics.mot)")
     c.add_argument("--grf", nargs="+", default=None, metavar="GRF.mot",
                    help="GRF .mot per trial, in the order of --trials (default <stem>_kinetics.mot)")
@@ -60,7 +60,7 @@ def add_parser(subparsers) -> None:
                                    "activations.sto, forces.sto, metrics.json, report.md (and forward_shank.sto).")
     q.add_argument("--params", required=True, metavar="params.json", help="parameter file written by calibrate")
     q.add_argument("--trial", required=True, metavar="T.c3d", help="trial to predict (C3D)")
-    q.add_argument("--kinematics", default=None, metavar="IK.mot", help="IK .mot (default <stem>_kinematics.mot)")
+    q.add_argument("--kinematics", default=None, metavar="ik.mot", help="IK .mot (default <stem>_kinematics.mot)")
     q.add_argument("--grf", default=None, metavar="GRF.mot", help="GRF .mot (default <stem>_kinetics.mot)")
     q.add_argument("--model", default=None, metavar="M.osim", help="OpenSim model (default: the calibrated one)")
     q.add_argument("--forward-shank", action="store_true",
