@@ -1,7 +1,7 @@
 """``myoforce run``: the whole pipeline on one trial, with the method-comparison report.
 
     myoforce run --model M.osim (--trial T.c3d | --markers T.trc --grf grf.mot [--external-loads X.xml] |
-        --kinematics ik.mot --grf GRF) [--static S.c3d|S.trc] [--config run.toml]
+        --kinematics ik.mot --grf GRF) [--static S.c3d|S.trc] [--config run.toml] [--side r|l|both]
         [--reference-contact FILE] [--methods so-I,so-II,phy2,...] --out DIR
 
 writes DIR/report.html, DIR/metrics.json and DIR/<method>/{activations,forces,contact_forces}.sto.
@@ -32,6 +32,9 @@ def add_parser(subparsers) -> None:
     p.add_argument("--config", default=None, metavar="run.toml", help="run configuration .toml (docs/config.md)")
     p.add_argument("--reference-contact", default=None, metavar="FILE",
                    help="measured contact force .sto/.mot (N) to compare with (see [contact] in docs/config.md)")
+    p.add_argument("--side", default=None, choices=("r", "l", "both", "auto"),
+                   help="analysed side of the gait-cycle plots, stance shading and flags (default: the config's "
+                        "trial.side, else derived: a one-leg model's side, else every side with a complete cycle)")
     p.add_argument("--methods", default=None, metavar="M1,M2",
                    help="comma-separated method names (default: the config's, else every registered method)")
     add_actuator_arguments(p, reserves_default="config")
@@ -55,7 +58,7 @@ def parse_methods(text: str | None) -> tuple[str, ...] | None:
 def run(args) -> int:
     from ..pipeline import RunConfig, load_config, run_pipeline
 
-    overrides = {"methods": parse_methods(args.methods)}
+    overrides = {"methods": parse_methods(args.methods), "side": args.side}
     if args.reserves != "config":
         overrides["reserve_optimal_force"] = parse_reserves(args.reserves) or False
     if args.no_model_actuators:

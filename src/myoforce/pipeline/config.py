@@ -52,6 +52,7 @@ _SCHEMA: dict[tuple[str | None, str], tuple[str, tuple[type, ...]]] = {
     ("emg", "normalize"): ("emg_normalize", (str,)),
     ("emg", "mapping"): ("emg_mapping", (dict,)),
     ("trial", "time_range"): ("time_range", (list,)),
+    ("trial", "side"): ("side", (str,)),
     ("kinematics", "lowpass_hz"): ("ik_lowpass_hz", (int, float, bool)),
     ("dynamics", "lowpass_hz"): ("id_lowpass_hz", (int, float, bool)),
     ("scale", "setup"): ("scale_setup", (str,)),
@@ -91,6 +92,10 @@ class RunConfig:
         exactly like a model muscle, plus :func:`example_emg_mapping` for the example model.
     time_range : (float, float) or None, s
         [``trial.time_range``] Frames of the trial to process; None: all.
+    side : {"r", "l", "both", "auto"} or None
+        [``trial.side``] The analysed side of the report's gait-cycle plots, stance shading and flags.
+        None/``auto``: derived (a one-leg model's side; else every side with a complete gait cycle;
+        docs/report.md, "Analysed side").
     ik_lowpass_hz : float or None, Hz
         [``kinematics.lowpass_hz``] Low-pass of the IK coordinates before differentiation
         (``false`` in TOML: none).
@@ -127,6 +132,7 @@ class RunConfig:
     emg_normalize: str = "peak"
     emg_mapping: Mapping[str, tuple[str, ...]] | None = None
     time_range: tuple[float, float] | None = None
+    side: str | None = None
     ik_lowpass_hz: float | None = 6.0
     id_lowpass_hz: float | None = 6.0
     scale_setup: str | None = None
@@ -168,6 +174,8 @@ class RunConfig:
                 raise ValueError(f"{where}trial.time_range must be [start, stop] with start < stop (s), "
                                  f"got {self.time_range!r}")
             object.__setattr__(self, "time_range", tr)
+        if self.side not in (None, "auto", "r", "l", "both"):
+            raise ValueError(f"{where}trial.side must be 'r', 'l', 'both' or 'auto', got {self.side!r}")
         for name in ("ik_lowpass_hz", "id_lowpass_hz", "reserve_optimal_force"):
             v = getattr(self, name)
             if v is False:

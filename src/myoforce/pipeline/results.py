@@ -58,7 +58,11 @@ class MethodResult:
 
 @dataclass(frozen=True, eq=False)
 class RunResult:
-    """Everything :func:`~myoforce.pipeline.run_pipeline` made (arrays in SI units)."""
+    """Everything :func:`~myoforce.pipeline.run_pipeline` made (arrays in SI units).
+
+    ``legs``: the model's legs (``"Right"``/``"Left"``); ``peak_grf``: peak resultant ground reaction
+    force (N); ``partial_body``: why the pelvis residuals say nothing (a partial-body model), or None.
+    """
 
     config: RunConfig
     model_path: str
@@ -77,6 +81,9 @@ class RunResult:
     stage_seconds: Mapping[str, float]
     notes: tuple[str, ...] = ()
     out: Path | None = None
+    legs: tuple[str, ...] = ()
+    peak_grf: float | None = None
+    partial_body: str | None = None
 
     @property
     def report_path(self) -> Path | None:

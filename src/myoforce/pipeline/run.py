@@ -5,7 +5,7 @@ kinematics, inverse dynamics, musculotendon geometry, every requested method on 
 :func:`~myoforce.pipeline.problem.build_problem`, joint contact forces, the validation metrics) and
 writes (:func:`write_outputs`)::
 
-    DIR/report.html, DIR/metrics.json, DIR/emg_envelopes.sto, DIR/kinematics.sto,
+    DIR/report.html, DIR/metrics.json, DIR/emg_envelopes.sto, DIR/kinematics.sto, DIR/marker_errors.sto (IK),
     DIR/joint_moments.sto, DIR/<method>/{activations,forces,contact_forces}.sto, DIR/<method>/solution.json
 
 Every stage appends a :class:`~myoforce.data.ProvenanceStep`. A method that fails is kept in the
@@ -21,16 +21,19 @@ from pathlib import Path
 
 import numpy as np
 
-from ..data import Kinematics, ProvenanceStep, TimeSeries
+from ..data import Events, Kinematics, ProvenanceStep, TimeSeries
 from .config import GRAVITY, RunConfig
+from .cycles import choose_sides, model_sides
 from .folders import claim_folder
+from .flags import partial_body_reason
+from .gait_events import peak_ground_reaction, run_events
 from .inputs import trial_inputs
 from .metrics import compute_metrics
 from .outputs import jsonable, write_json, write_solution
 from .problem import ActuatorPolicy, build_problem, check_coordinate_columns
 from .progress import Progress
 from .results import MethodResult, RunResult
-from .stages import (body_mass, contact_stage, detect_events, dynamics_stage, emg_envelopes, geometry_stage,
+from .stages import (body_mass, contact_stage, dynamics_stage, emg_envelopes, geometry_stage,
                      kinematics_stage, model_frame, muscle_kinematics, scale_stage, solve_method)
 
 __all__ = ["run_pipeline", "run_demo", "write_outputs", "versions", "DEMO_ID_NOTE"]
@@ -66,6 +69,9 @@ def write_outputs(result: RunResult, out: Path) -> None:
     write_sto(out / "joint_moments.sto", result.joint_moments.moments)
     if result.emg is not None:
         write_sto(out / "emg_envelopes.sto", result.emg)
+    errors = result.kinematics.marker_errors
+    if errors is not None:  # as myoforce ik names them, so that myoforce report DIR finds them
+        write_sto(out / "marker_errors.sto", errors.with_values(errors.values, name="Marker errors (m)"))
     for res in result.methods:
         if res.solution is None:
             continue
@@ -73,8 +79,9 @@ def write_outputs(result: RunResult, out: Path) -> None:
         write_solution(d, res.solution, inputs={"run": str(out), "method": res.method})
         if res.contact is not None and res.contact.forces is not None:
             write_sto(d / "contact_forces.sto", res.contact.forces)
+    content = report_content(result)  # adds the gait cycles, EMG on/off and plausibility flags to the metrics
     write_json(out / "metrics.json", result.metrics)
-    write_report(out / "report.html", report_content(result))
+    write_report(out / "report.html", content)
 
 
 def run_pipeline(model, trial=None, *, out, markers=None, grf=None, external_loads=None, kinematics=None,
@@ -142,8 +149,6 @@ def run_pipeline(model, trial=None, *, out, markers=None, grf=None, external_loa
                        kinematics=kinematics)
         trial = inputs.trial
         steps.extend(trial.provenance)
-        events, step = timed("events", detect_events, trial)
-        steps.append(step)
         profile = read_model_profile(model)
         if profile.source:
             steps.append(ProvenanceStep("model_profile", profile.as_dict()))
@@ -159,6 +164,9 @@ def run_pipeline(model, trial=None, *, out, markers=None, grf=None, external_loa
         else:
             bar("scale (skipped)")
         m = load_model(model_path)
+        legs = model_sides(m.body_names, m.muscle_names)
+        if config.side not in (None, "auto"):
+            choose_sides(config.side, legs, Events(), (0.0, 1.0))  # a side the model has no leg for fails now
         steps.append(ProvenanceStep("model", {"path": model_path, "name": m.name, "muscles": len(m.muscle_names),
                                               "coordinates": len(m.coordinate_names), "mass_kg": m.mass}))
         given = inputs.kinematics
@@ -178,6 +186,9 @@ def run_pipeline(model, trial=None, *, out, markers=None, grf=None, external_loa
         moments = timed("inverse dynamics", dynamics_stage, m, raw_kin, grf_source, config,
                         external_loads=inputs.external_loads, lowpass=id_lowpass)
         kin = _crop(kin, moments.time)
+        events, step = timed("events", run_events, trial, grf_source, external_loads=inputs.external_loads,
+                             moments=moments)
+        steps.append(step)
         _add_steps(steps, kin.provenance)       # IK (and the filter of the muscle-stage kinematics)
         _add_steps(steps, moments.provenance)   # ID's own filter, external loads, inverse dynamics
         geo = timed("geometry", geometry_stage, m, kin, moments)
@@ -242,7 +253,9 @@ def run_pipeline(model, trial=None, *, out, markers=None, grf=None, external_loa
         result = RunResult(config=config, model_path=model_path, trial_source=metrics["trial"], events=events,
                            kinematics=kin, joint_moments=moments, geometry=geo, emg=emg, emg_mapping=mapping,
                            methods=tuple(results), reference_contact=reference, body_weight=body_weight,
-                           metrics=metrics, provenance=tuple(steps), stage_seconds=seconds, notes=tuple(notes), out=out)
+                           metrics=metrics, provenance=tuple(steps), stage_seconds=seconds, notes=tuple(notes), out=out,
+                           legs=legs, peak_grf=peak_ground_reaction(grf_source),
+                           partial_body=partial_body_reason(profile))
         metrics["provenance"] = [jsonable(s.as_dict()) for s in steps]
         timed("report", write_outputs, result, out)
         claim.commit(trial=metrics["trial"], model=model_path, methods=list(config.methods))
@@ -280,7 +293,14 @@ DEMO_ID_NOTE = (
     "ground reaction), but the pelvis residuals are large and meaningless: the model has no trunk "
     "and no left leg. The pelvis coordinates are therefore not tracked by the muscles. The example "
     "model has no hip-flexor muscle except rectus femoris, so hip-flexion moments beyond its reach "
-    "are taken by the hip reserve actuator (reported in the table)."
+    "are taken by the hip reserve actuator (reported in the table). "
+    "The contact forces of this demo are implausible (about 5 body weights at the hip and 6 at the knee) "
+    "and flagged as such: the synthetic joint angles do not keep the stance foot planted (while the "
+    "ground reaction exceeds half the body weight the heel marker moves 20 cm forward and the foot "
+    "sinks up to 5 cm below the floor), and the ground reaction, placed relative to that moving foot, "
+    "acts in front of the hip and knee in late stance. The inverse-dynamics peaks are then 2.2 N·m/kg "
+    "at the hip and 1.4 N·m/kg at the knee, about twice those of normal walking, and the muscle and "
+    "contact forces follow. The demo exercises the pipeline; it is not a plausible subject."
 )
 
 

@@ -18,24 +18,9 @@ from .config import RunConfig
 from .problem import geometry_coordinates
 from .results import ContactResult, MethodResult
 
-__all__ = ["detect_events", "resolve_emg_mapping", "emg_envelopes", "model_frame", "scale_stage",
+__all__ = ["resolve_emg_mapping", "emg_envelopes", "model_frame", "scale_stage",
            "kinematics_stage", "dynamics_stage", "geometry_stage", "solve_method", "contact_inputs",
            "contact_stage", "body_mass"]
-
-
-def detect_events(trial: Trial) -> tuple[Events, ProvenanceStep]:
-    """Gait events of ``trial``: its C3D events merged with those detected on its force plates."""
-    from ..signal.events import gait_events
-
-    if not trial.force_plates:
-        ev = trial.events
-        return ev, ProvenanceStep("gait_events", {"source": "trial events only (no force plates)", "n_events": len(ev)})
-    vertical = 1 if trial.force_plates[0].force.frame == "opensim" else 2
-    ev = gait_events(trial, vertical_axis=vertical)
-    return ev, ProvenanceStep("gait_events", {
-        "function": "myoforce.signal.gait_events", "prefer": "c3d", "threshold_N": 20.0,
-        "vertical_axis": vertical, "n_events": len(ev),
-        "events": [{"time_s": float(t), "label": lab, "side": c} for t, lab, c in zip(ev.times, ev.labels, ev.contexts)]})
 
 
 def resolve_emg_mapping(channels, muscles, config: RunConfig, profile) -> dict[str, tuple[str, ...]]:
@@ -157,7 +142,9 @@ def scale_stage(model, static, out_dir: Path, config: RunConfig, mass: float | N
     path, report = scale_model(model, markers, setup=setup, mass=mass, out_path=Path(out_dir) / "scaled_model.osim")
     return path, ProvenanceStep("scale", {"engine": "opensim.ScaleTool", "static": str(static),
                                           "setup": setup, "mass_kg": mass, "out": str(path),
-                                          "sagittal_plane_frame": framed, "summary": report.summary()})
+                                          "sagittal_plane_frame": framed, "summary": report.summary(),
+                                          "marker_rms_m": report.marker_rms, "marker_max_m": report.marker_max,
+                                          "worst_marker": report.worst_marker})
 
 
 def kinematics_stage(model, trial: Trial, config: RunConfig) -> tuple[Kinematics, Kinematics]:
