@@ -20,6 +20,15 @@ References
 .. [4] Fischer MCM, et al. (2021). Effect of the underlying cadaver data and patient-specific
    adaptation of the femur and pelvis on the prediction of the hip joint force estimated using
    static models. J Biomech 119:110526. doi:10.1016/j.jbiomech.2021.110526
+.. [5] Kutzner I, Heinlein B, Graichen F, Bender A, Rohlmann A, Halder A, Beier A, Bergmann G (2010).
+   Loading of the knee joint during activities of daily living measured in vivo in five subjects.
+   J Biomech 43(11):2164-2173. doi:10.1016/j.jbiomech.2010.03.046
+.. [6] D'Lima DD, Fregly BJ, Colwell CW Jr (2013). Implantable sensor technology: measuring bone
+   and joint biomechanics of daily life in vivo. Arthritis Res Ther 15(1):203. doi:10.1186/ar4138
+
+* :data:`IN_VIVO_WALKING_PEAKS` / :func:`in_vivo_band` — the published in-vivo ranges of the peak
+  resultant hip and knee contact force in level walking (%BW) that the report draws and the
+  plausibility flags use.
 """
 
 from __future__ import annotations
@@ -35,7 +44,8 @@ import numpy as np
 from ..data.timeseries import TimeSeries
 from ..errors import ChannelError, InputFileError
 
-__all__ = ["ETibiaData", "read_etibia", "OrthoLoadForce", "read_orthoload_force", "read_orthoload_forces"]
+__all__ = ["ETibiaData", "read_etibia", "OrthoLoadForce", "read_orthoload_force", "read_orthoload_forces",
+           "InVivoBand", "IN_VIVO_WALKING_PEAKS", "in_vivo_band", "joint_kind", "orthoload_walking_range"]
 
 _ETIBIA_COLUMNS = ("F_medial", "F_lateral", "F_total_magnitude")
 
@@ -237,3 +247,78 @@ def read_orthoload_forces(folder, activity: str = "LW") -> tuple[OrthoLoadForce,
         raise InputFileError(d, f"no OrthoLoad file H*_{activity}.xml found")
     files.sort(key=lambda f: int(_ORTHOLOAD_NAME.match(f.stem).group(1)[1:]))
     return tuple(read_orthoload_force(f) for f in files)
+
+
+# --------------------------------------------------------------------------- in-vivo walking ranges
+@dataclass(frozen=True)
+class InVivoBand:
+    """A published in-vivo range of the peak resultant joint contact force of one task, %BW.
+
+    Parameters
+    ----------
+    joint : {"hip", "knee"}
+    task : str
+    low, high : float, %BW
+    quantity : str
+        What the range is a range of.
+    source : str
+        The citation (and how the range was read from it).
+    """
+
+    joint: str
+    task: str
+    low: float
+    high: float
+    quantity: str
+    source: str
+
+    def as_dict(self) -> dict:
+        return {"joint": self.joint, "task": self.task, "low_percent_bw": self.low, "high_percent_bw": self.high,
+                "quantity": self.quantity, "source": self.source}
+
+
+#: In-vivo ranges of the peak resultant contact force in level walking, %BW.
+#:
+#: * hip: the range over the 10 OrthoLoad "Hip Joint III" subjects (Bergmann et al. 2016 [3]) of the
+#:   magnitude of the mean hip contact force over the walking peak-force phase, 217-282 %BW (the
+#:   OrthoLoad files of the HipJointForceModel repository [4]; :func:`orthoload_walking_range`
+#:   recomputes it from them, tests/validation). A peak-phase mean is a little below the peak
+#:   itself, so the upper end is a conservative limit for a flag.
+#: * knee: 250-280 %BW, the range of peak tibial forces in walking on a laboratory floor over five
+#:   instrumented-implant studies (D'Lima et al. 2013 [6], Table 1); the five subjects of Kutzner et
+#:   al. 2010 [5] averaged 261 %BW.
+IN_VIVO_WALKING_PEAKS = {
+    "hip": InVivoBand("hip", "level walking", 217.0, 282.0,
+                      "range over subjects of the peak-phase mean resultant hip contact force",
+                      "Bergmann et al. 2016, OrthoLoad Hip Joint III, 10 subjects (level walking, H1-H10)"),
+    "knee": InVivoBand("knee", "level walking", 250.0, 280.0,
+                       "range of peak resultant tibiofemoral contact forces",
+                       "D'Lima et al. 2013, Arthritis Res Ther 15:203, Table 1 (walking, 2.5-2.8 BW, five "
+                       "instrumented-implant studies); Kutzner et al. 2010: mean 261 %BW"),
+}
+
+_JOINT_KINDS = (("hip", re.compile(r"^hip(_|$)")), ("knee", re.compile(r"^(walker_knee|knee|tibiofemoral)(_|$)")))
+
+
+def joint_kind(joint: str) -> str | None:
+    """``"hip"`` or ``"knee"`` for a joint (or ``<joint>_on_<body>_in_<frame>``) name, else None.
+
+    ``hip_r``, ``hip_l``; ``knee_r``, ``walker_knee_l``; the patellofemoral joint is not the knee.
+    """
+    name = joint.split("_on_")[0]
+    for kind, pattern in _JOINT_KINDS:
+        if pattern.match(name):
+            return kind
+    return None
+
+
+def in_vivo_band(joint: str, task: str = "level walking") -> InVivoBand | None:
+    """The in-vivo range for ``joint`` (:func:`joint_kind`) and ``task``, or None when there is none."""
+    band = IN_VIVO_WALKING_PEAKS.get(joint_kind(joint) or "")
+    return band if band is not None and band.task == task else None
+
+
+def orthoload_walking_range(folder) -> tuple[float, float]:
+    """(min, max) over subjects of the OrthoLoad level-walking peak-phase force magnitude, %BW."""
+    mags = [f.magnitude for f in read_orthoload_forces(folder, "LW")]
+    return float(min(mags)), float(max(mags))
