@@ -25,8 +25,8 @@ def _num(x) -> float | None:
     return x if math.isfinite(x) else None
 
 
-def compute_metrics(methods, emg: TimeSeries | None, geometry, moments: JointMoments, config: RunConfig,
-                    body_weight: float, reference: TimeSeries | None = None) -> dict:
+def compute_metrics(methods, emg: TimeSeries | None, geometry, moments: JointMoments | None, config: RunConfig,
+                    body_weight: float | None, reference: TimeSeries | None = None) -> dict:
     """Every number of the report's tables (pure NumPy; see ``docs/report.md`` for definitions).
 
     Per method: status, frames solved, compute time; per mapped muscle Pearson r, maximum
@@ -34,10 +34,14 @@ def compute_metrics(methods, emg: TimeSeries | None, geometry, moments: JointMom
     activation and EMG envelope, and their means over muscles; per coordinate the RMS of the
     inverse-dynamics moment minus the muscle moment and the peak reserve; peak contact forces per
     joint (N and %BW); contact vs reference (r, RMSE, error at the measured peak) when given.
+    Without ``geometry`` (a folder of stage outputs reported without a model) RMS(ID - muscles) is
+    None; without ``moments`` there is no moment table; without ``body_weight`` no %BW.
     """
     from ..validation.metrics import max_cross_correlation, onoff_concordance, pearson_r, relative_peak_error, rmse
 
-    rate = 1.0 / float(np.mean(np.diff(moments.time)))
+    grid = moments.time if moments is not None else next(
+        (r.solution.time for r in methods if r.solution is not None), emg.time if emg is not None else np.zeros(0))
+    rate = 1.0 / float(np.mean(np.diff(grid))) if len(grid) > 1 else float("nan")
     out = {"methods": {}}
     for res in methods:
         entry: dict[str, Any] = {"status": res.status, "message": res.message,
@@ -48,9 +52,12 @@ def compute_metrics(methods, emg: TimeSeries | None, geometry, moments: JointMom
             entry["n_frames"] = int(sol.n_frames)
             per, acc = {}, {"r": [], "xcorr": [], "lag_s": [], "concordance_percent": []}
             if emg is not None:
+                both = (sol.time >= emg.time[0] - 1e-9) & (sol.time <= emg.time[-1] + 1e-9)
                 for m in emg.labels:
-                    a = sol.activations.channel(m)
-                    e = emg.channel(m)
+                    if m not in sol.activations.labels:
+                        continue
+                    a = sol.activations.channel(m)[both]
+                    e = _on(emg, m, sol.time[both])
                     row = {}
                     for key, fn in (("r", lambda: pearson_r(a, e)),
                                     ("xcorr", lambda: max_cross_correlation(a, e, rate, max_lag=config.max_lag_s)),
@@ -70,16 +77,21 @@ def compute_metrics(methods, emg: TimeSeries | None, geometry, moments: JointMom
                             acc[k].append(row[k])
             entry["muscles"] = per
             entry["mean"] = {k: (_num(np.mean(v)) if v else None) for k, v in acc.items()}
-            tau_m = sol.muscle_moments(geometry, coordinate_units(moments, geometry.coordinates))
             mom = {}
-            for c in geometry.coordinates:
-                if c not in moments.moments.labels:
-                    continue
-                diff = moments.moments.channel(c) - tau_m.channel(c)
-                reserve = sol.reserve_moments.channel(c) if c in sol.reserve_moments.labels else np.zeros(1)
-                mom[c] = {"unit": moments.moments.unit(c), "rms_id_minus_muscles": _num(np.sqrt(np.mean(diff ** 2))),
-                          "peak_abs_id": _num(np.max(np.abs(moments.moments.channel(c)))),
-                          "peak_abs_reserve": _num(np.max(np.abs(reserve)))}
+            if moments is not None:
+                coords = geometry.coordinates if geometry is not None else tuple(
+                    c for c in sol.reserve_moments.labels if c in moments.moments.labels)
+                tau_m = (sol.muscle_moments(geometry, coordinate_units(moments, geometry.coordinates))
+                         if geometry is not None else None)
+                for c in coords:
+                    if c not in moments.moments.labels:
+                        continue
+                    tau_id = _on(moments.moments, c, sol.time)
+                    reserve = sol.reserve_moments.channel(c) if c in sol.reserve_moments.labels else np.zeros(1)
+                    rms = None if tau_m is None else _num(np.sqrt(np.mean((tau_id - tau_m.channel(c)) ** 2)))
+                    mom[c] = {"unit": moments.moments.unit(c), "rms_id_minus_muscles": rms,
+                              "peak_abs_id": _num(np.max(np.abs(moments.moments.channel(c)))),
+                              "peak_abs_reserve": _num(np.max(np.abs(reserve)))}
             entry["moments"] = mom
         if res.contact is not None:
             entry["contact_status"] = res.contact.status
@@ -87,15 +99,24 @@ def compute_metrics(methods, emg: TimeSeries | None, geometry, moments: JointMom
             if res.contact.contact is not None:
                 peaks = {}
                 for g, mag in res.contact.contact.resultants.items():
-                    peaks[g] = {"peak_N": _num(np.max(mag)), "peak_percent_bw": _num(100 * np.max(mag) / body_weight)}
+                    peaks[g] = {"peak_N": _num(np.max(mag)),
+                                "peak_percent_bw": _num(100 * np.max(mag) / body_weight) if body_weight else None}
                 entry["peak_contact"] = peaks
                 if reference is not None:
                     entry["contact_vs_reference"] = _reference_metrics(res.contact.contact, reference, config,
                                                                        body_weight, pearson_r, rmse, relative_peak_error)
         out["methods"][res.method] = entry
     out["settings"] = {"max_lag_s": config.max_lag_s, "onoff_threshold": config.onoff_threshold,
-                       "metric_rate_hz": rate, "body_weight_N": body_weight}
+                       "metric_rate_hz": _num(rate), "body_weight_N": body_weight}
     return out
+
+
+def _on(ts: TimeSeries, label: str, time: np.ndarray) -> np.ndarray:
+    """Channel ``label`` of ``ts`` on ``time`` (the same frames, or linearly interpolated)."""
+    v = ts.channel(label)
+    if ts.time.shape == np.shape(time) and np.allclose(ts.time, time, atol=1e-9, rtol=0):
+        return v
+    return np.interp(time, ts.time, v)
 
 
 def _reference_metrics(contact, reference, config, body_weight, pearson_r, rmse, relative_peak_error) -> dict:

@@ -1,8 +1,8 @@
-"""Figures of the method-comparison report (matplotlib, imported lazily; no pyplot state).
+"""Figures of the report (matplotlib, imported lazily; no pyplot state).
 
-Every ``plot_*`` function draws on ``ax`` (a new figure's axes when None) and returns the axes;
-the ``*_figure`` functions lay out several axes and return a ``matplotlib.figure.Figure``.
-Units are on every axis. Times are in s; forces in N or % body weight; moments in N*m.
+They draw what they are given (:mod:`myoforce.report.content`): a :class:`~myoforce.report.content.Panel`
+against time (s) with the stance of its side shaded, or over the gait cycle (0-100 %) as mean ± SD
+with stance (0 to the mean foot off) shaded. Units are on every axis, as the content states them.
 """
 
 from __future__ import annotations
@@ -14,12 +14,15 @@ from typing import Mapping, Sequence
 import numpy as np
 
 __all__ = [
-    "method_colors", "new_axes", "shade_stance", "plot_activation_vs_emg", "activation_figure",
-    "plot_moment", "moments_figure", "plot_contact", "contact_figure", "plot_metric_matrix",
-    "plot_compute_time", "to_png_base64",
+    "method_colors", "new_axes", "shade_stance", "shade_stance_cycle", "plot_panel", "panels_figure",
+    "figure_xlim", "plot_metric_matrix", "plot_compute_time", "to_png_base64", "CYCLE_LABEL", "TIME_LABEL",
 ]
 
 EMG_COLOR = "0.55"
+STANCE_COLOR = "#e8eef7"
+BAND_COLOR = "#f6d9a8"
+TIME_LABEL = "time (s)"
+CYCLE_LABEL = "gait cycle (%)"
 
 
 def _figure(figsize):
@@ -38,7 +41,7 @@ def _legend_entries(axes) -> tuple[list, list]:
     handles, labels = [], []
     for ax in axes:
         for h, lab in zip(*ax.get_legend_handles_labels()):
-            if lab not in labels:
+            if lab not in labels and not lab.startswith("_"):
                 handles.append(h)
                 labels.append(lab)
     return handles, labels
@@ -52,166 +55,149 @@ def method_colors(methods: Sequence[str]) -> dict[str, tuple]:
     return {m: cmap(i % cmap.N) for i, m in enumerate(methods)}
 
 
-def shade_stance(ax, stance: Sequence[tuple[float, float]] = ()) -> None:
-    """Shade stance intervals (s) lightly; labelled once as "stance"."""
+def shade_stance(ax, stance: Sequence[tuple[float, float]] = (), side: str | None = None) -> None:
+    """Shade stance intervals (s) lightly; labelled once."""
+    label = f"stance ({side.lower()})" if side else "stance"
     for i, (a, b) in enumerate(stance):
-        ax.axvspan(a, b, color="#e8eef7", zorder=0, lw=0, label="stance" if i == 0 else None)
+        ax.axvspan(a, b, color=STANCE_COLOR, zorder=0, lw=0, label=label if i == 0 else None)
 
 
-def plot_activation_vs_emg(time, emg, activations: Mapping[str, np.ndarray], muscle: str, *, ax=None,
-                           colors=None, stance=(), emg_unit="1", legend=False):
-    """Activation of each method and the EMG envelope of one muscle.
+def shade_stance_cycle(ax, foot_off: float | None, side: str | None = None) -> None:
+    """Shade stance, 0 % to the mean foot off (% of the cycle); swing is left white."""
+    if foot_off is None:
+        return
+    ax.axvspan(0.0, foot_off, color=STANCE_COLOR, zorder=0, lw=0,
+               label=f"stance ({side.lower()})" if side else "stance")
+    ax.axvline(foot_off, color="0.6", lw=0.6, ls=":", zorder=0)
+
+
+def _draw_time(ax, tr, color):
+    if tr.time is None or tr.values is None:
+        return
+    if tr.role == "emg":
+        ax.fill_between(tr.time, 0, np.nan_to_num(tr.values), color=EMG_COLOR, alpha=0.35, lw=0, label=tr.label)
+    elif tr.role == "id":
+        ax.plot(tr.time, tr.values, color="k", lw=1.8, ls="--", label=tr.label)
+    elif tr.role in ("kinematics", "measured"):
+        ax.plot(tr.time, tr.values, color="k", lw=1.6, label=tr.label)
+    else:
+        ax.plot(tr.time, tr.values, color=color, lw=1.2, label=tr.label)
+
+
+def _draw_cycle(ax, tr, color):
+    c = tr.cycle
+    if c is None:
+        return
+    lo, hi = c.mean - c.sd, c.mean + c.sd
+    has_sd = np.isfinite(c.sd).any()
+    if tr.role == "emg":
+        ax.fill_between(c.percent, 0, np.nan_to_num(c.mean), color=EMG_COLOR, alpha=0.35, lw=0, label=tr.label)
+        if has_sd:
+            ax.plot(c.percent, hi, color=EMG_COLOR, lw=0.6, ls=":")
+        return
+    col, ls, lw = ((("k", "--", 1.8) if tr.role == "id" else ("k", "-", 1.6))
+                   if tr.role in ("id", "kinematics", "measured") else (color, "-", 1.2))
+    if has_sd:
+        ax.fill_between(c.percent, lo, hi, color=col if col != "k" else "0.5", alpha=0.18, lw=0)
+    ax.plot(c.percent, c.mean, color=col, lw=lw, ls=ls, label=tr.label)
+
+
+def plot_panel(panel, *, ax=None, x: str = "time", colors=None, stance=(), foot_off=None, xlim=None):
+    """Draw one :class:`~myoforce.report.content.Panel` on ``ax`` against time or over the gait cycle.
 
     Parameters
     ----------
-    time : ndarray of shape (n_frames,), s
-    emg : ndarray of shape (n_frames,) or None
-        EMG envelope (normalized to its trial peak when ``emg_unit="1"``), drawn as a grey area.
-    activations : mapping of method -> ndarray of shape (n_frames,), 1
-    muscle : str
-        Panel title.
+    panel : Panel
+    x : {"time", "cycle"}
+    colors : mapping method -> colour, optional
+    stance : sequence of (float, float), s
+        Stance intervals of the panel's side (``x="time"``).
+    foot_off : float, optional, %
+        Mean foot off of the panel's side (``x="cycle"``).
+    xlim : (float, float), optional
+        The time axis (default: the traces' span); the cycle axis is always 0-100 %.
     """
     ax = ax if ax is not None else new_axes()
-    colors = colors or method_colors(list(activations))
-    shade_stance(ax, stance)
-    if emg is not None:
-        ax.fill_between(time, 0, emg, color=EMG_COLOR, alpha=0.35, lw=0,
-                        label=f"EMG envelope ({'peak-normalized' if emg_unit == '1' else emg_unit})")
-    for method, a in activations.items():
-        ax.plot(time, a, color=colors[method], lw=1.3, label=method)
-    ax.set_title(muscle, fontsize=9)
-    ax.set_xlim(time[0], time[-1])
-    ax.set_ylim(0, 1.05)
-    ax.set_xlabel("time (s)", fontsize=8)
-    ax.set_ylabel("activation (1)", fontsize=8)
+    colors = colors or method_colors([t.label for t in panel.traces if t.role == "method"])
+    cycle = x == "cycle"
+    if cycle:
+        shade_stance_cycle(ax, foot_off, panel.side)
+    else:
+        shade_stance(ax, stance, panel.side)
+    if panel.band is not None:
+        ax.axhspan(panel.band.low, panel.band.high, color=BAND_COLOR, alpha=0.6, lw=0, zorder=0.5,
+                   label=panel.band.label)
+    for tr in panel.traces:
+        color = colors.get(tr.label.removesuffix(" muscles"), "tab:blue")
+        (_draw_cycle if cycle else _draw_time)(ax, tr, color)
+    for k, bar in enumerate(panel.onoff):
+        y = -0.07 * (k + 1)
+        col = "k" if bar.role == "emg" else colors.get(bar.label, "tab:blue")
+        for a, b in (bar.cycle_intervals if cycle else bar.time_intervals):
+            ax.plot([a, b], [y, y], color=col, lw=2.6, solid_capstyle="butt")
+    if panel.onoff:
+        ax.axhline(0, color="0.75", lw=0.5)
+    if cycle:
+        ax.set_xlim(0.0, 100.0)
+        ax.set_xlabel(CYCLE_LABEL, fontsize=8)
+    else:
+        if xlim is None:
+            ts = [t.time for t in panel.traces if t.time is not None and len(t.time)]
+            xlim = (min(float(t[0]) for t in ts), max(float(t[-1]) for t in ts)) if ts else None
+        if xlim is not None and xlim[1] > xlim[0]:
+            ax.set_xlim(*xlim)
+        ax.set_xlabel(TIME_LABEL, fontsize=8)
+    if panel.ylim is not None:
+        ax.set_ylim(*panel.ylim)
+    ax.set_title(panel.title, fontsize=9)
+    ax.set_ylabel(panel.ylabel, fontsize=7.5)
     ax.tick_params(labelsize=7)
-    if legend:
-        ax.legend(fontsize=7, frameon=False)
     return ax
 
 
-def activation_figure(time, emg: Mapping[str, np.ndarray], activations: Mapping[str, Mapping[str, np.ndarray]],
-                      muscles: Sequence[str], *, stance=(), emg_unit="1", ncols=4):
-    """Small multiples: one panel per muscle, every method's activation over the EMG envelope.
+def panels_figure(panels, *, x: str = "time", stance: Mapping[str, Sequence] | None = None,
+                  foot_off: Mapping[str, float | None] | None = None, ncols: int = 3, xlim=None,
+                  methods: Sequence[str] | None = None):
+    """Small multiples of ``panels`` (one axes each), one legend above.
 
-    Parameters
-    ----------
-    emg : mapping muscle -> ndarray of shape (n_frames,)
-        Envelopes of the muscles that have EMG (others get no grey area).
-    activations : mapping method -> (mapping muscle -> ndarray of shape (n_frames,)), 1
+    ``stance``: side -> stance intervals (s); ``foot_off``: side -> mean foot off (%).
     """
-    n = len(muscles)
+    from matplotlib.figure import Figure
+
+    n = len(panels)
+    ncols = max(1, min(ncols, n))
     nrows = max(1, int(np.ceil(n / ncols)))
-    fig = _figure((11.0, 2.05 * nrows + 0.6))
-    axes = fig.subplots(nrows, ncols, sharex=True, squeeze=False)
-    colors = method_colors(list(activations))
-    for k, m in enumerate(muscles):
+    row_h = 2.3 if ncols >= 4 else 2.8
+    height = row_h * nrows + 0.7
+    # fixed margins, not constrained layout: with tens of panels the layout engine costs more than drawing
+    fig = Figure(figsize=(11.0, height))
+    fig.subplots_adjust(left=0.075 if ncols >= 4 else 0.07, right=0.99, bottom=0.45 / height,
+                        top=1.0 - 0.62 / height, wspace=0.42, hspace=0.48 * 2.8 / row_h)
+    axes = fig.subplots(nrows, ncols, squeeze=False)
+    names = list(methods) if methods else list(dict.fromkeys(
+        t.label.removesuffix(" muscles") for p in panels for t in p.traces if t.role == "method"))
+    colors = method_colors(names)
+    for k, p in enumerate(panels):
         ax = axes.flat[k]
-        plot_activation_vs_emg(time, emg.get(m), {meth: acts[m] for meth, acts in activations.items()}, m,
-                               ax=ax, colors=colors, stance=stance, emg_unit=emg_unit)
-        if k % ncols:
-            ax.set_ylabel("")
+        plot_panel(p, ax=ax, x=x, colors=colors, stance=(stance or {}).get(p.side, ()),
+                   foot_off=(foot_off or {}).get(p.side), xlim=xlim)
         if k < n - ncols:
             ax.set_xlabel("")
     for ax in list(axes.flat)[n:]:
         ax.set_visible(False)
-    handles, labels = _legend_entries(list(axes.flat)[:n])  # an EMG area may first appear on a later panel
-    fig.legend(handles, labels, loc="outside upper center", ncols=min(len(labels), 6), fontsize=8, frameon=False)
+    handles, labels = _legend_entries(list(axes.flat)[:n])
+    if labels:
+        fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 1.0), ncols=min(len(labels), 6),
+                   fontsize=8, frameon=False)
     return fig
 
 
-def plot_moment(time, inverse_dynamics, muscle_moments: Mapping[str, np.ndarray], coordinate: str, *,
-                unit="N*m", ax=None, colors=None, stance=()):
-    """Inverse-dynamics moment of one coordinate (black) and each method's muscle moment.
-
-    Parameters
-    ----------
-    inverse_dynamics : ndarray of shape (n_frames,), N*m (or N)
-    muscle_moments : mapping method -> ndarray of shape (n_frames,)
-        ``sum_i r_i F_i`` of the method's muscle forces, same unit.
-    """
-    ax = ax if ax is not None else new_axes()
-    colors = colors or method_colors(list(muscle_moments))
-    shade_stance(ax, stance)
-    ax.axhline(0, color="0.7", lw=0.6)
-    for method, tau in muscle_moments.items():
-        ax.plot(time, tau, color=colors[method], lw=1.2, label=f"{method} muscles")
-    ax.plot(time, inverse_dynamics, color="k", lw=2.0, ls="--", label="inverse dynamics")
-    ax.set_title(coordinate, fontsize=9)
-    ax.set_xlim(time[0], time[-1])
-    ax.set_xlabel("time (s)", fontsize=8)
-    ax.set_ylabel(f"generalized force ({unit.replace('*', '·')})", fontsize=8)
-    ax.tick_params(labelsize=7)
-    return ax
-
-
-def moments_figure(time, inverse_dynamics: Mapping[str, np.ndarray], muscle_moments: Mapping[str, Mapping[str, np.ndarray]],
-                   units: Mapping[str, str], *, stance=()):
-    """One panel per coordinate: ID moment vs muscle-generated moment of every method."""
-    coords = list(inverse_dynamics)
-    ncols = min(3, max(1, len(coords)))
-    nrows = int(np.ceil(len(coords) / ncols))
-    fig = _figure((11.0, 3.0 * nrows + 0.5))
-    axes = fig.subplots(nrows, ncols, squeeze=False)
-    colors = method_colors(list(muscle_moments))
-    for k, c in enumerate(coords):
-        plot_moment(time, inverse_dynamics[c], {m: v[c] for m, v in muscle_moments.items()}, c,
-                    unit=units.get(c, "N*m"), ax=axes.flat[k], colors=colors, stance=stance)
-    for ax in list(axes.flat)[len(coords):]:
-        ax.set_visible(False)
-    handles, labels = axes.flat[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="outside upper center", ncols=min(len(labels), 5), fontsize=8, frameon=False)
-    return fig
-
-
-def plot_contact(time, resultants: Mapping[str, np.ndarray], joint: str, *, body_weight=None, reference=None,
-                 ax=None, colors=None, stance=()):
-    """Resultant joint contact force of each method (and a measured reference).
-
-    Parameters
-    ----------
-    resultants : mapping method -> ndarray of shape (n_frames,), N
-    body_weight : float, N, optional
-        Plot in % body weight when given.
-    reference : (ndarray, ndarray), optional
-        (time s, force N) of a measured contact force.
-    """
-    ax = ax if ax is not None else new_axes()
-    colors = colors or method_colors(list(resultants))
-    scale, unit = (100.0 / body_weight, "% body weight") if body_weight else (1.0, "N")
-    shade_stance(ax, stance)
-    for method, f in resultants.items():
-        ax.plot(time, np.asarray(f) * scale, color=colors[method], lw=1.3, label=method)
-    if reference is not None:
-        ax.plot(reference[0], np.asarray(reference[1]) * scale, color="k", lw=2.0, ls="--", label="measured")
-    ax.set_title(joint, fontsize=9)
-    ax.set_xlabel("time (s)", fontsize=8)
-    ax.set_ylabel(f"contact force ({unit})", fontsize=8)
-    ax.tick_params(labelsize=7)
-    return ax
-
-
-def contact_figure(time, resultants: Mapping[str, Mapping[str, np.ndarray]], *, body_weight=None,
-                   reference=None, reference_joint=None, stance=()):
-    """One panel per joint: resultant contact force of every method.
-
-    ``resultants``: mapping method -> (mapping joint -> ndarray (n_frames,), N).
-    """
-    joints = list(dict.fromkeys(j for r in resultants.values() for j in r))  # model order
-    ncols = min(3, max(1, len(joints)))
-    nrows = max(1, int(np.ceil(len(joints) / ncols)))
-    fig = _figure((11.0, 3.0 * nrows + 0.5))
-    axes = fig.subplots(nrows, ncols, squeeze=False)
-    colors = method_colors(list(resultants))
-    for k, j in enumerate(joints):
-        plot_contact(time, {m: r[j] for m, r in resultants.items() if j in r}, j, body_weight=body_weight,
-                     reference=reference if reference_joint == j else None, ax=axes.flat[k], colors=colors,
-                     stance=stance)
-    for ax in list(axes.flat)[len(joints):]:
-        ax.set_visible(False)
-    handles, labels = _legend_entries(list(axes.flat)[:len(joints)])  # "measured" is on one panel only
-    fig.legend(handles, labels, loc="outside upper center", ncols=min(len(labels), 6), fontsize=8, frameon=False)
-    return fig
+def figure_xlim(fig) -> tuple[float, float]:
+    """The x range of a figure's visible axes (their union), as drawn."""
+    lims = [ax.get_xlim() for ax in fig.axes if ax.get_visible() and ax.has_data()]
+    if not lims:
+        return (float("nan"), float("nan"))
+    return float(min(a for a, _ in lims)), float(max(b for _, b in lims))
 
 
 def plot_metric_matrix(values, methods: Sequence[str], muscles: Sequence[str], *, label="Pearson r", vmin=-1.0,
@@ -243,7 +229,7 @@ def plot_metric_matrix(values, methods: Sequence[str], muscles: Sequence[str], *
 def plot_compute_time(methods: Sequence[str], seconds: Sequence[float], statuses: Sequence[str], *, ax=None):
     """Horizontal bars of compute time (s, log scale); failed methods hatched and labelled."""
     if ax is None:
-        ax = new_axes((6.5, 0.6 + 0.32 * len(methods)))
+        ax = new_axes((6.5, max(1.4, 0.6 + 0.32 * len(methods))))
     colors = method_colors(list(methods))
     y = np.arange(len(methods))
     s = np.maximum(np.asarray(seconds, dtype=float), 1e-4)

@@ -1,8 +1,11 @@
-"""The method-comparison report: ONE self-contained HTML file (figures embedded as base64 PNG).
+"""The report: ONE self-contained HTML file (figures embedded as base64 PNG).
 
-Every number of a table is rendered from the run's ``metrics`` (the content of ``metrics.json``);
-each such cell carries ``data-key="<json/pointer/path>"`` so that the table and the JSON can be
-checked against each other. No external resource (script, style sheet, font, image) is referenced.
+It lays out a :class:`~myoforce.report.content.ReportContent` and computes nothing. Every number of a
+table is rendered from the content's ``metrics`` (the content of ``metrics.json``); each such cell
+carries ``data-key="<json/pointer/path>"`` so that the table and the JSON can be checked against each
+other. Each figure carries ``data-axis`` (``time``, ``gait-cycle``, ...) and ``data-xlim`` (its x
+range as drawn); the gait-cycle table rows carry ``data-side`` and ``data-stance`` (the shaded
+intervals, s). No external resource (script, style sheet, font, image) is referenced.
 """
 
 from __future__ import annotations
@@ -12,11 +15,11 @@ import html
 import json
 import re
 from pathlib import Path
-from typing import Any
+from typing import Any, Mapping
 
 import numpy as np
 
-__all__ = ["render_report", "write_report", "format_value", "stance_intervals"]
+__all__ = ["render_report", "write_report", "format_value"]
 
 _CSS = """
 :root{--fg:#1f2933;--muted:#616e7c;--line:#d9e2ec;--bg:#f5f7fa;--ok:#1b7a3a;--warn:#9a6700;--bad:#b42318;}
@@ -48,6 +51,9 @@ pre{background:var(--bg);padding:6px 10px;font-size:11.5px;overflow-x:auto;margi
 details{margin:4px 0}
 summary{cursor:pointer;font-weight:600}
 .scroll{overflow-x:auto}
+div.flags{border-left-color:var(--bad)}
+div.flags li{margin:2px 0}
+table.checks td{white-space:normal;text-align:left}
 footer{color:var(--muted);font-size:12px;border-top:1px solid var(--line);padding-top:10px;margin-top:30px}
 """
 
@@ -74,16 +80,16 @@ def format_value(value: Any, digits: int = 3) -> str:
 _MISSING = object()
 
 
-def _get(metrics: dict, key: str, default=None):
+def _get(metrics, key: str, default=None):
     node: Any = metrics
     for part in key.split("/"):
-        if not isinstance(node, dict) or part not in node:
+        if not isinstance(node, Mapping) or part not in node:
             return default
         node = node[part]
     return node
 
 
-def _cell(metrics: dict, key: str, digits: int = 3) -> str:
+def _cell(metrics, key: str, digits: int = 3) -> str:
     """A table cell showing metrics[key]; it carries the key only when metrics.json has it."""
     value = _get(metrics, key, _MISSING)
     if value is _MISSING:
@@ -91,39 +97,18 @@ def _cell(metrics: dict, key: str, digits: int = 3) -> str:
     return f'<td data-key="{html.escape(key)}">{format_value(value, digits)}</td>'
 
 
-def stance_intervals(events, side: str | None = None) -> list[tuple[float, float]]:
-    """(foot strike, next foot off) intervals of one side (the side with most events by default), s."""
-    from ..data.events import FOOT_OFF, FOOT_STRIKE
-
-    sides = [c for c in events.contexts if c in ("Left", "Right")]
-    if not sides:
-        return []
-    side = side or max(set(sides), key=sides.count)
-    fs, fo = events.select(FOOT_STRIKE, side), events.select(FOOT_OFF, side)
-    out = []
-    for t in fs:
-        later = fo[fo > t]
-        if later.size:
-            out.append((float(t), float(later[0])))
-    return out
-
-
-def _solved_only(values, success) -> np.ndarray:
-    """``values`` with NaN (not drawn) at the frames a method did not solve."""
-    out = np.array(values, dtype=float)
-    if out.shape[0] == np.shape(success)[0]:
-        out[~np.asarray(success, dtype=bool)] = np.nan
-    return out
-
-
-_UNSOLVED = " Frames a method did not solve (status ≠ optimal) are not drawn; the tables use every frame."
-
-
-def _img(fig, alt: str, caption: str, dpi: int = 100) -> str:
-    from .figures import to_png_base64
+def _img(fig, alt: str, caption: str, axis: str, dpi: int = 100) -> str:
+    """A figure embedded as PNG; ``data-axis`` and ``data-xlim`` state the x axis as drawn."""
+    from .figures import figure_xlim, to_png_base64
 
     data = to_png_base64(fig, dpi=dpi)
-    return (f'<figure><img alt="{html.escape(alt)}" src="data:image/png;base64,{data}">'
+    attrs = f'data-axis="{axis}"'
+    if axis in ("time", "gait-cycle"):
+        lo, hi = figure_xlim(fig)
+        n = sum(1 for ax in fig.axes if ax.get_visible() and ax.has_data())
+        attrs += f' data-xlim="{lo:.6g},{hi:.6g}" data-panels="{n}"'
+    return (f'<figure {attrs}>'
+            f'<img alt="{html.escape(alt)}" src="data:image/png;base64,{data}">'
             f"<figcaption>{caption}</figcaption></figure>")
 
 
@@ -131,17 +116,34 @@ def _status(status: str) -> str:
     return f'<span class="status-{html.escape(status.split()[0])}">{html.escape(status)}</span>'
 
 
-def _comparison_table(result, metrics) -> str:
-    joints = _main_joints(_contact_joints(result))
+def _method_names(metrics) -> list[str]:
+    return list(_get(metrics, "methods", {}) or {})
+
+
+def _contact_joints(metrics) -> list[str]:
+    joints: list[str] = []
+    for e in (_get(metrics, "methods", {}) or {}).values():
+        joints += [j for j in (e.get("peak_contact") or {}) if j not in joints]
+    return joints
+
+
+def _main_joints(joints) -> list[str]:
+    """Hip, knee and ankle (the joints validated against implants) for the summary; else all."""
+    main = [j for j in joints if re.match(r"^(hip|knee|walker_knee|ankle)(_|$)", j)]
+    return main or list(joints)
+
+
+def _comparison_table(content, metrics) -> str:
+    joints = _main_joints(_contact_joints(metrics))
     head = ("<tr><th class='l' rowspan=2>method</th><th rowspan=2>status</th><th rowspan=2>frames solved</th>"
             "<th colspan=4>vs EMG, mean over muscles</th><th rowspan=2>compute time (s)</th>"
             + (f"<th colspan={len(joints)}>peak contact force (%BW)</th>" if joints else "") + "</tr>"
             "<tr><th>r</th><th>max xcorr</th><th>lag (s)</th><th>on/off (%)</th>"
             + "".join(f"<th title='{html.escape(j)}'>{html.escape(j.split('_on_')[0])}</th>" for j in joints) + "</tr>")
     rows = []
-    for res in result.methods:
+    for res in content.methods:
         base = f"methods/{res.method}"
-        e = metrics["methods"][res.method]
+        e = _get(metrics, base, {}) or {}
         solved = (f'<td><span data-key="{base}/frames_solved">{e["frames_solved"]}</span> / '
                   f'<span data-key="{base}/n_frames">{e["n_frames"]}</span></td>') if "frames_solved" in e else "<td>—</td>"
         cells = [f"<td class='l'><b>{html.escape(res.method)}</b></td>", f"<td>{_status(res.status)}</td>", solved]
@@ -154,42 +156,36 @@ def _comparison_table(result, metrics) -> str:
     return f"<div class='scroll'><table id='comparison'>{head}{''.join(rows)}</table></div>"
 
 
-def _contact_joints(result) -> list[str]:
-    joints = []
-    for res in result.methods:
-        joints += [j for j in res.contact_resultants if j not in joints]
-    return joints
-
-
-def _main_joints(joints) -> list[str]:
-    """Hip, knee and ankle (the joints validated against implants) for the summary; else all."""
-    main = [j for j in joints if re.match(r"^(hip|knee|walker_knee|ankle)(_|$)", j)]
-    return main or list(joints)
-
-
-def _peak_table(result, metrics) -> str:
-    joints = _contact_joints(result)
-    methods = [r.method for r in result.methods if r.contact_resultants]
+def _peak_table(metrics) -> str:
+    joints = _contact_joints(metrics)
+    methods = [m for m in _method_names(metrics) if _get(metrics, f"methods/{m}/peak_contact")]
     head = ("<tr><th class='l' rowspan=2>method</th>" + "".join(
         f"<th colspan=2 title='{html.escape(j)}'>{html.escape(j.split('_on_')[0])}</th>" for j in joints)
         + "</tr><tr>" + "<th>N</th><th>%BW</th>" * len(joints) + "</tr>")
     rows = [f"<tr><td class='l'><b>{html.escape(m)}</b></td>" + "".join(
         _cell(metrics, f"methods/{m}/peak_contact/{j}/{k}", 0) for j in joints for k in ("peak_N", "peak_percent_bw"))
         + "</tr>" for m in methods]
-    return ("<h3>Peak resultant contact force per joint</h3><div class='scroll'><table id='peak-contact'>"
+    return ("<h3>Peak resultant contact force per joint (whole trial)</h3><div class='scroll'><table id='peak-contact'>"
             f"{head}{''.join(rows)}</table></div>")
 
 
-def _messages_table(result) -> str:
+def _messages_table(content) -> str:
     rows = "".join(
         f"<tr><td class='l'><b>{html.escape(r.method)}</b></td><td>{_status(r.status)}</td>"
-        f"<td class='msg'>{html.escape(r.message) or '—'}</td></tr>" for r in result.methods)
+        f"<td class='msg'>{html.escape(r.message) or '—'}</td></tr>" for r in content.methods)
     return f"<table id='messages'><tr><th class='l'>method</th><th>status</th><th class='l'>solver message</th></tr>{rows}</table>"
 
 
-def _muscle_table(result, metrics, key: str, digits: int, title: str, table_id: str) -> str:
-    muscles = list(result.emg.labels)
-    methods = [r.method for r in result.methods if r.activations is not None]
+def _emg_muscles(metrics) -> list[str]:
+    out: list[str] = []
+    for e in (_get(metrics, "methods", {}) or {}).values():
+        out += [m for m in (e.get("muscles") or {}) if m not in out]
+    return out
+
+
+def _muscle_table(metrics, key: str, digits: int, title: str, table_id: str) -> str:
+    muscles = _emg_muscles(metrics)
+    methods = [m for m in _method_names(metrics) if _get(metrics, f"methods/{m}/muscles")]
     head = "<tr><th class='l'>muscle</th>" + "".join(f"<th>{html.escape(m)}</th>" for m in methods) + "</tr>"
     rows = []
     for mu in muscles:
@@ -198,31 +194,38 @@ def _muscle_table(result, metrics, key: str, digits: int, title: str, table_id: 
     return f"<h3>{title}</h3><div class='scroll'><table id='{table_id}'>{head}{''.join(rows)}</table></div>"
 
 
-def _moment_table(result, metrics) -> str:
-    methods = [r.method for r in result.methods if r.activations is not None]
-    coords = [c for c in result.coordinates if c in result.joint_moments.labels]
+def _moment_table(metrics) -> str:
+    methods = [m for m in _method_names(metrics) if _get(metrics, f"methods/{m}/moments")]
+    coords: list[str] = []
+    for m in methods:
+        coords += [c for c in _get(metrics, f"methods/{m}/moments") if c not in coords]
+    if not coords:
+        return ""
+    unit = {c: next(_get(metrics, f"methods/{m}/moments/{c}/unit") for m in methods
+                    if _get(metrics, f"methods/{m}/moments/{c}")) for c in coords}
     head = ("<tr><th class='l' rowspan=2>method</th>"
-            + "".join(f"<th colspan=2>{html.escape(c)} ({html.escape(result.joint_moments.unit(c))})</th>"
+            + "".join(f"<th colspan=2>{html.escape(c)} ({html.escape(str(unit[c]).replace('*', '·'))})</th>"
                       for c in coords) + "</tr><tr>" + "<th>RMS(ID − muscles)</th><th>peak |reserve|</th>" * len(coords) + "</tr>")
     rows = []
     for m in methods:
         rows.append(f"<tr><td class='l'><b>{html.escape(m)}</b></td>" + "".join(
             _cell(metrics, f"methods/{m}/moments/{c}/{k}", 2) for c in coords
             for k in ("rms_id_minus_muscles", "peak_abs_reserve")) + "</tr>")
-    return f"<div class='scroll'><table id='moments'>{head}{''.join(rows)}</table></div>"
+    return ("<h3>Moment balance per coordinate (N·m or N, not per kg)</h3>"
+            f"<div class='scroll'><table id='moments'>{head}{''.join(rows)}</table></div>")
 
 
-def _reference_table(result, metrics) -> str:
+def _reference_table(metrics) -> str:
     rows = []
-    for r in result.methods:
-        base = f"methods/{r.method}/contact_vs_reference"
+    for m in _method_names(metrics):
+        base = f"methods/{m}/contact_vs_reference"
         e = _get(metrics, base)
         if not e:
             continue
         if "error" in e:
-            rows.append(f"<tr><td class='l'>{html.escape(r.method)}</td><td class='msg' colspan=5>{html.escape(e['error'])}</td></tr>")
+            rows.append(f"<tr><td class='l'>{html.escape(m)}</td><td class='msg' colspan=5>{html.escape(e['error'])}</td></tr>")
             continue
-        rows.append(f"<tr><td class='l'>{html.escape(r.method)}</td>" + _cell(metrics, f"{base}/r")
+        rows.append(f"<tr><td class='l'>{html.escape(m)}</td>" + _cell(metrics, f"{base}/r")
                     + _cell(metrics, f"{base}/rmse_N", 0) + _cell(metrics, f"{base}/rmse_percent_bw", 1)
                     + _cell(metrics, f"{base}/error_at_measured_peak_percent", 1) + "</tr>")
     if not rows:
@@ -231,7 +234,53 @@ def _reference_table(result, metrics) -> str:
             "<th>RMSE (N)</th><th>RMSE (%BW)</th><th>error at measured peak (%)</th></tr>" + "".join(rows) + "</table>")
 
 
-def _provenance(result, metrics) -> str:
+def _flags(content, metrics) -> str:
+    f = _get(metrics, "flags", {}) or {}
+    rules = f.get("rules", {})
+    if content.flags:
+        items = "".join(f"<li data-flag='{html.escape(x.id)}'>{html.escape(x.message)}</li>" for x in content.flags)
+        box = (f"<div class='note warn flags' id='flags'><b>{len(content.flags)} plausibility flag(s)</b> "
+               f"(thresholds and sources below and in docs/report.md):<ul style='margin:4px 0'>{items}</ul></div>")
+    else:
+        box = "<div class='note' id='flags'><b>No plausibility flag raised</b> by the checks below.</div>"
+    raised = {x.id for x in content.flags}
+    rows = []
+    for rid, r in rules.items():
+        if rid in raised:
+            state = "<span class='status-failed'>raised</span>"
+        elif rid in f.get("checked", []):
+            state = "<span class='status-ok'>passed</span>"
+        else:
+            state = f"not checked: {html.escape(str(f.get('not_checked', {}).get(rid, '')))}"
+        thr = "per joint" if r.get("threshold") is None else f"{format_value(r['threshold'], 3)} {html.escape(r['unit'])}"
+        rows.append(f"<tr><td class='l'>{html.escape(rid)}</td><td class='l'>{state}</td><td>{thr}</td>"
+                    f"<td class='l'>{html.escape(r['definition'])}</td><td class='l'>{html.escape(r['source'])}</td></tr>")
+    table = ("<details><summary>Plausibility checks: thresholds and sources</summary><table class='checks' id='checks'>"
+             "<tr><th class='l'>check</th><th class='l'>result</th><th>threshold</th><th class='l'>definition</th>"
+             "<th class='l'>source</th></tr>" + "".join(rows) + "</table></details>")
+    return box + table
+
+
+def _gait(content, metrics) -> str:
+    src = next((s["parameters"].get("source") for s in metrics.get("provenance", []) if s.get("step") == "gait_events"),
+               None) or _get(metrics, "gait/events_source")
+    rows = []
+    for s in content.sides:
+        cyc = "; ".join(f"{a:.3f}–{b:.3f} s" + (f" (foot off {100 * (fo - a) / (b - a):.0f} %)" if fo is not None else "")
+                        for a, b, fo in s.cycles) or "none complete"
+        st = ", ".join(f"{a:.3f}–{b:.3f} s" for a, b in s.stance) or "—"
+        fo = "—" if s.foot_off_percent is None else f"{s.foot_off_percent:.1f} %"
+        rows.append(f"<tr data-side='{s.side}' data-stance='{';'.join(f'{a:.4f}-{b:.4f}' for a, b in s.stance)}'>"
+                    f"<td class='l'>{s.side.lower()}</td><td class='l'>{html.escape(cyc)}</td><td class='l'>{st}</td>"
+                    f"<td>{fo}</td></tr>")
+    return ("<h2 id='gait'>Gait cycles</h2>"
+            f"<p class='note'>Analysed side: <b>{html.escape(', '.join(s.side.lower() for s in content.sides))}</b> — "
+            f"{html.escape(content.side_rule)}. Events: {html.escape(str(src or 'none'))}.</p>"
+            "<table id='cycles' style='width:auto'><tr><th class='l'>side</th><th class='l'>complete cycles</th>"
+            "<th class='l'>stance (shaded)</th><th>mean foot off</th></tr>" + "".join(rows) + "</table>")
+
+
+def _provenance(metrics) -> str:
     vers = metrics.get("versions", {})
     vrows = "".join(f"<tr><td class='l'>{html.escape(k)}</td><td class='l'>{html.escape(str(v))}</td></tr>"
                     for k, v in vers.items())
@@ -248,147 +297,136 @@ def _provenance(result, metrics) -> str:
             f"<h3>Wall-clock time per stage (s)</h3><table style='width:auto'>{times}</table>")
 
 
-def render_report(result) -> str:
-    """The report of a :class:`~myoforce.report.content.ReportContent` as one HTML string."""
-    from .figures import activation_figure, contact_figure, moments_figure, plot_compute_time, plot_metric_matrix
+def _section(content, sec) -> list[str]:
+    from .figures import panels_figure
 
-    metrics = result.metrics
-    solved = [r for r in result.methods if r.activations is not None]
-    kin_t = result.time
-    stance = stance_intervals(result.events)
-    stance_txt = "stance of the " + (", ".join(f"{a:.2f}–{b:.2f} s" for a, b in stance)) if stance else ""
+    stance = {s.side: s.stance for s in content.sides}
+    foot_off = {s.side: s.foot_off_percent for s in content.sides}
+    ncols = 4 if sec.id == "activations" else 3
+    methods = [m.method for m in content.methods]
+    parts = [f"<h2 id='{sec.id}'>{html.escape(sec.title)}</h2>"]
+    parts += [f"<p class='note'>{html.escape(n)}</p>" for n in sec.notes]
+    side_txt = "; ".join(f"{s.side.lower()}: " + (", ".join(f"{a:.2f}–{b:.2f} s" for a, b in s.stance) or "none")
+                         for s in content.sides)
+    fig = panels_figure(sec.panels, x="time", stance=stance, ncols=ncols, xlim=content.span, methods=methods)
+    parts.append(_img(fig, f"{sec.title} against time", html.escape(sec.caption) + f" Against time; shaded: stance "
+                      f"of the panel's side ({html.escape(side_txt)}).", "time"))
+    with_cycles = [p for p in sec.panels if any(t.cycle is not None for t in p.traces)]
+    if with_cycles:
+        n = {s.side: len(s.cycles) for s in content.sides}
+        txt = "; ".join(f"{s.side.lower()}: {n[s.side]} cycle(s), stance 0–"
+                        + ("?" if s.foot_off_percent is None else f"{s.foot_off_percent:.0f}") + " %"
+                        for s in content.sides if n[s.side])
+        fig = panels_figure(with_cycles, x="cycle", foot_off=foot_off, ncols=ncols, methods=methods)
+        parts.append(_img(fig, f"{sec.title} over the gait cycle", html.escape(sec.caption) + " Over the gait cycle "
+                          f"of the panel's side (0–100 %, foot strike to foot strike): mean (line) ± SD (band) over "
+                          f"every complete cycle ({html.escape(txt)}); shaded: stance, 0 % to the mean foot off.",
+                          "gait-cycle"))
+    else:
+        parts.append("<p class='note'>No complete gait cycle of the analysed side in the trial: no gait-cycle plot "
+                     "(two foot strikes of the side are needed).</p>")
+    return parts
+
+
+def render_report(content) -> str:
+    """The report of a :class:`~myoforce.report.content.ReportContent` as one HTML string."""
+    from .figures import plot_compute_time, plot_metric_matrix
+
+    metrics = content.metrics
     parts = []
     now = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
-    parts.append(f"<header><h1>myoforce — muscle-force method comparison</h1><div class='sub'>"
-                 f"trial: {html.escape(result.trial_source)} · model: {html.escape(Path(result.model_path).name)} · "
-                 f"{len(result.methods)} methods · generated {now} · myoforce {html.escape(metrics['versions']['myoforce'])}"
+    version = html.escape(str(_get(metrics, "versions/myoforce", "")))
+    parts.append(f"<header><h1>{html.escape(content.title)}</h1><div class='sub'>"
+                 f"trial: {html.escape(content.trial_source)} · model: {html.escape(Path(content.model_path).name)} · "
+                 f"{len(content.methods)} methods · {html.escape(content.origin)} · generated {now} · myoforce {version}"
                  f"</div></header><main>")
-    parts.append("<nav><a href='#summary'>Summary</a><a href='#activations'>Activations vs EMG</a>"
-                 "<a href='#muscles'>Per-muscle metrics</a><a href='#moments'>Joint moments</a>"
-                 "<a href='#contact'>Contact forces</a><a href='#timing'>Compute time</a>"
-                 "<a href='#provenance'>Provenance</a></nav>")
+    nav = [("summary", "Summary"), ("gait", "Gait cycles")] + [(s.id, s.title) for s in content.sections]
+    nav += [("timing", "Compute time"), ("provenance", "Provenance")]
+    parts.append("<nav>" + "".join(f"<a href='#{i}'>{html.escape(t)}</a>" for i, t in nav) + "</nav>")
     # ---------------------------------------------------------------- summary
     parts.append("<h2 id='summary'>Summary</h2>")
-    for note in result.notes:
+    for note in content.notes:
         parts.append(f"<p class='note'>{html.escape(note)}</p>")
-    n_failed = sum(r.status == "failed" for r in result.methods)
-    if n_failed:
-        names = ", ".join(r.method for r in result.methods if r.status == "failed")
-        items = "".join(f"<li><b>{html.escape(r.method)}</b>: {html.escape(r.message)}</li>"
-                        for r in result.methods if r.status == "failed")
-        parts.append(f"<div class='note warn' id='failed'><b>{n_failed} of {len(result.methods)} methods failed</b> "
-                     f"({html.escape(names)}):<ul style='margin:4px 0'>{items}</ul></div>")
-    parts.append(_comparison_table(result, metrics))
-    s = metrics["settings"]
-    parts.append(f"<p class='note'>r: Pearson correlation of activation and EMG envelope; max xcorr: maximum normalized "
-                 f"cross-correlation within ±{s['max_lag_s'] * 1000:.0f} ms and its lag (positive: activation lags EMG); "
-                 f"on/off: % of frames where both are on or both off (threshold {s['onoff_threshold']:.0%} of each "
-                 f"signal's own peak). Computed on the {s['metric_rate_hz']:.0f} Hz kinematic frames over "
-                 f"{len(result.emg.labels) if result.emg is not None else 0} muscles with EMG. Compute time: building and "
-                 f"solving the method (wall clock). Body weight {s['body_weight_N']:.0f} N.</p>")
-    parts.append("<details><summary>Solver messages of every method</summary>" + _messages_table(result) + "</details>")
-    # ---------------------------------------------------------------- activations
-    parts.append("<h2 id='activations'>Activations vs EMG</h2>")
-    if solved:
-        emg = {} if result.emg is None else {m: result.emg.channel(m) for m in result.emg.labels}
-        # the muscles with EMG (all muscles when there is none)
-        shown = list(result.emg.labels) if result.emg is not None else list(result.muscles)
-        acts = {r.method: {m: _solved_only(r.activations.channel(m), r.success)
-                           for m in shown} for r in solved}
-        unit = result.emg.units[0] if result.emg is not None else "1"
-        if len(shown) < len(result.muscles):
-            parts.append(f"<p class='note'>The {len(shown)} muscles with EMG are shown; the activations of all "
-                         f"{len(result.muscles)} muscles are in &lt;method&gt;/activations.sto.</p>")
-        fig = activation_figure(kin_t, emg, acts, shown, stance=stance, emg_unit=unit)
-        parts.append(_img(fig, "activations vs EMG", "Activation (1) of every method per muscle; grey: EMG envelope "
-                          "normalized to its trial peak (no absolute scale). Shaded: " + (stance_txt or "no stance known") + "."
-                          + _UNSOLVED))
-    else:
-        parts.append("<p class='note'>No method produced a solution.</p>")
-    # ---------------------------------------------------------------- per-muscle
-    parts.append("<h2 id='muscles'>Per-muscle agreement with EMG</h2>")
-    if result.emg is not None and solved:
-        muscles = list(result.emg.labels)
-        methods = [r.method for r in solved]
-        for key, label, tid, digits in (("r", "Pearson r", "r", 3), ("xcorr", "max cross-correlation", "xcorr", 3)):
-            vals = np.array([[_get(metrics, f"methods/{m}/muscles/{mu}/{key}") for mu in muscles] for m in methods],
-                            dtype=float)
-            fig_ax = plot_metric_matrix(vals, methods, muscles, label=f"{label} (1)")
-            parts.append(_img(fig_ax.figure, f"{label} per muscle and method",
-                              f"{label} between activation and EMG envelope, per muscle (columns) and method (rows)."))
-        parts.append("<details><summary>Per-muscle tables: r, max cross-correlation, its lag, on/off concordance</summary>")
-        parts.append(_muscle_table(result, metrics, "r", 3, "Pearson r", "muscle-r"))
-        parts.append(_muscle_table(result, metrics, "xcorr", 3, f"Max cross-correlation within ±{s['max_lag_s'] * 1000:.0f} ms", "muscle-xcorr"))
-        parts.append(_muscle_table(result, metrics, "lag_s", 3, "Lag of the max cross-correlation (s)", "muscle-lag"))
-        parts.append(_muscle_table(result, metrics, "concordance_percent", 1, "On/off concordance (%)", "muscle-concordance"))
-        parts.append("</details>")
-    else:
-        parts.append("<p class='note'>No EMG channel is mapped to a model muscle (see [emg.mapping] in docs/config.md), "
-                     "or no method produced a solution: no EMG metrics.</p>")
-    # ---------------------------------------------------------------- moments
-    parts.append("<h2 id='moments'>Inverse-dynamics moments vs muscle-generated moments</h2>")
-    if solved:
-        coords = list(result.coordinates)
-        jm = result.joint_moments
-        units = {c: jm.unit(c) if c in jm.labels else "N*m" for c in coords}
-        idm = {c: jm.channel(c) for c in coords if c in jm.labels}
-        mm = {r.method: {c: _solved_only(r.muscle_moments.channel(c), r.success) for c in coords}
-              for r in solved if r.muscle_moments is not None}
-        parts.append(_img(moments_figure(kin_t, idm, mm, units, stance=stance), "joint moments",
-                          "Dashed: inverse dynamics; coloured: Σ moment arm × muscle force of each method. The gap is "
-                          "what the reserve actuators (or the unmet constraint of failed frames) carry." + _UNSOLVED))
-        parts.append(_moment_table(result, metrics))
-    # ---------------------------------------------------------------- contact
-    parts.append("<h2 id='contact'>Joint contact forces</h2>")
-    with_contact = [r for r in solved if r.contact_resultants]
-    if with_contact:
-        shown = _main_joints(_contact_joints(result))
-        res = {r.method: {j: _solved_only(v, r.success) for j, v in r.contact_resultants.items()
-                          if j in shown} for r in with_contact}
-        ref = None
-        joint_key = None
-        if result.reference_contact is not None:
-            e = next((_get(metrics, f"methods/{r.method}/contact_vs_reference") for r in with_contact), None) or {}
-            if "estimate" in e:
-                joint_key = e["estimate"]
-                ref = (result.reference_contact.time, result.reference_contact.channel(e["reference_column"]))
-        fig = contact_figure(with_contact[0].contact_time, res, body_weight=result.body_weight,
-                             reference=ref, reference_joint=joint_key, stance=stance)
-        parts.append(_img(fig, "joint contact forces", "Resultant joint reaction force (% body weight) per joint "
-                          "(hip, knee and ankle when the model has them; every joint is in the table below and in "
-                          "&lt;method&gt;/contact_forces.sto) and method" + ("; dashed: measured." if ref is not None else ".") + _UNSOLVED))
-        parts.append(_peak_table(result, metrics))
-        parts.append(_reference_table(result, metrics))
-    else:
-        msgs = sorted({r.contact_message for r in solved if r.contact_message is not None}
-                      or {"no method produced a solution"})
-        status = sorted({r.contact_status for r in solved if r.contact_status is not None} or {"not available"})
-        parts.append(f"<div class='note warn'><b>Contact forces: {html.escape(', '.join(status))}.</b> "
-                     f"{html.escape(' / '.join(msgs))}</div>")
+    parts.append(_flags(content, metrics))
+    failed = [r for r in content.methods if r.status == "failed"]
+    if failed:
+        items = "".join(f"<li><b>{html.escape(r.method)}</b>: {html.escape(r.message)}</li>" for r in failed)
+        parts.append(f"<div class='note warn' id='failed'><b>{len(failed)} of {len(content.methods)} methods failed</b> "
+                     f"({html.escape(', '.join(r.method for r in failed))}):<ul style='margin:4px 0'>{items}</ul></div>")
+    if content.methods:
+        parts.append(_comparison_table(content, metrics))
+        s = metrics.get("settings", {})
+        if s and s.get("metric_rate_hz"):
+            parts.append(f"<p class='note'>r: Pearson correlation of activation and EMG envelope; max xcorr: maximum "
+                         f"normalized cross-correlation within ±{s['max_lag_s'] * 1000:.0f} ms and its lag (positive: "
+                         f"activation lags EMG); on/off: % of frames where both are on or both off (threshold "
+                         f"{s['onoff_threshold']:.0%} of each signal's own peak). Computed on the "
+                         f"{s['metric_rate_hz']:.0f} Hz frames of the whole trial over {len(_emg_muscles(metrics))} "
+                         f"muscles with EMG. Compute time: building and solving the method (wall clock)."
+                         + (f" Body weight {s['body_weight_N']:.0f} N." if s.get("body_weight_N") else "") + "</p>")
+        parts.append("<details><summary>Solver messages of every method</summary>" + _messages_table(content) + "</details>")
+    parts.append(_gait(content, metrics))
+    # ---------------------------------------------------------------- sections
+    for sec in content.sections:
+        parts += _section(content, sec)
+        if sec.id == "activations":
+            muscles = _emg_muscles(metrics)
+            methods = [m for m in _method_names(metrics) if _get(metrics, f"methods/{m}/muscles")]
+            if muscles and methods:
+                for key, label, tid in (("r", "Pearson r", "r"), ("xcorr", "max cross-correlation", "xcorr")):
+                    vals = np.array([[_get(metrics, f"methods/{m}/muscles/{mu}/{key}") for mu in muscles]
+                                     for m in methods], dtype=float)
+                    ax = plot_metric_matrix(vals, methods, muscles, label=f"{label} (1)")
+                    parts.append(_img(ax.figure, f"{label} per muscle and method", f"{label} between activation and "
+                                      "EMG envelope (whole trial), per muscle (columns) and method (rows).", "muscle"))
+                lag = _get(metrics, "settings/max_lag_s", 0.15) * 1000
+                parts.append("<details><summary>Per-muscle tables: r, max cross-correlation, its lag, on/off "
+                             "concordance</summary>")
+                parts.append(_muscle_table(metrics, "r", 3, "Pearson r", "muscle-r"))
+                parts.append(_muscle_table(metrics, "xcorr", 3, f"Max cross-correlation within ±{lag:.0f} ms",
+                                           "muscle-xcorr"))
+                parts.append(_muscle_table(metrics, "lag_s", 3, "Lag of the max cross-correlation (s)", "muscle-lag"))
+                parts.append(_muscle_table(metrics, "concordance_percent", 1, "On/off concordance (%)",
+                                           "muscle-concordance"))
+                parts.append("</details>")
+            else:
+                parts.append("<p class='note'>No EMG channel is mapped to a model muscle (see [emg.mapping] in "
+                             "docs/config.md), or no method produced a solution: no EMG metrics.</p>")
+        elif sec.id == "moments":
+            parts.append(_moment_table(metrics))
+        elif sec.id == "contact":
+            parts.append(_peak_table(metrics))
+            parts.append(_reference_table(metrics))
+    if not any(s.id == "contact" for s in content.sections):
+        msgs = sorted({m["contact_message"] for m in (_get(metrics, "methods", {}) or {}).values()
+                       if m.get("contact_message")} or {"no contact forces"})
+        parts.append("<h2 id='contact'>Joint contact forces</h2>"
+                     f"<div class='note warn'><b>No contact forces.</b> {html.escape(' / '.join(msgs))}</div>")
     # ---------------------------------------------------------------- timing
     parts.append("<h2 id='timing'>Compute time</h2>")
-    ax = plot_compute_time([r.method for r in result.methods], [r.seconds for r in result.methods],
-                           [r.status for r in result.methods])
-    parts.append(_img(ax.figure, "compute time per method", "Wall-clock time of each method on this trial "
-                      "(hatched: failed; the time until it failed)."))
+    if content.methods:
+        ax = plot_compute_time([r.method for r in content.methods], [r.seconds for r in content.methods],
+                               [r.status for r in content.methods])
+        parts.append(_img(ax.figure, "compute time per method", "Wall-clock time of each method on this trial "
+                          "(hatched: failed; the time until it failed).", "seconds"))
     # ---------------------------------------------------------------- provenance
     parts.append("<h2 id='provenance'>Provenance</h2>")
-    parts.append(_provenance(result, metrics))
+    parts.append(_provenance(metrics))
     parts.append("<footer>Every number in these tables is in metrics.json next to this file (cells carry its key). "
                  "Activations, forces and contact forces of each method are in &lt;method&gt;/*.sto (OpenSim storage, "
                  "units in the header).</footer></main>")
     return ("<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
             "<meta name='viewport' content='width=device-width, initial-scale=1'>"
-            f"<title>myoforce report — {html.escape(result.trial_source)}</title><style>{_CSS}</style></head><body>"
+            f"<title>myoforce report — {html.escape(content.trial_source)}</title><style>{_CSS}</style></head><body>"
             + "".join(parts) + f"<script>{_SCRIPT}</script></body></html>")
 
 
-def write_report(path, result) -> Path:
+def write_report(path, content) -> Path:
     """Render the report and write it atomically to ``path``."""
     from ..io.atomic import atomic_write
 
     path = Path(path)
-    text = render_report(result)
+    text = render_report(content)
     with atomic_write(path) as fh:
         fh.write(text)
     return path
