@@ -28,6 +28,7 @@ _COMMANDS = {
     "contact": "myoforce.cli.contact",
     "run": "myoforce.cli.run",
     "demo": "myoforce.cli.demo",
+    "report": "myoforce.cli.report",
     "emg-driven": "myoforce.cli.emg_driven",
 }
 

@@ -15,6 +15,7 @@ validation, report) and writes its outputs in one documented layout (:mod:`.outp
 ``run_scale``          ``myoforce scale``
 ``run_emg``            ``myoforce emg``
 ``describe_file``      ``myoforce info``
+``run_report``         ``myoforce report DIR``: the report of a folder of stage outputs
 =====================  ============================================================
 
 Examples
@@ -36,6 +37,7 @@ from .inputs import TrialInputs, trial_inputs
 from .metrics import compute_metrics
 from .outputs import write_solution
 from .problem import ActuatorPolicy, ProblemReport, build_problem
+from .report_folder import run_report
 from .results import ContactResult, MethodResult, RunResult
 from .run import run_demo, run_pipeline, versions, write_outputs
 from .scale import run_scale
@@ -45,7 +47,7 @@ from .stages import contact_inputs, contact_stage, dynamics_stage, geometry_stag
 __all__ = [
     "RunConfig", "load_config", "DEFAULT_METHODS", "GRAVITY",
     "run_pipeline", "run_demo", "run_solve", "run_contact", "run_ik", "run_id", "run_geometry", "run_scale",
-    "run_emg", "describe_file",
+    "run_emg", "describe_file", "run_report",
     "RunResult", "MethodResult", "ContactResult", "SolveResult", "ContactRun", "EnvelopeRun", "TrialInputs",
     "trial_inputs", "ActuatorPolicy", "ProblemReport", "build_problem", "write_solution", "write_outputs",
     "compute_metrics", "contact_inputs", "contact_stage", "dynamics_stage", "geometry_stage", "solve_method",
