@@ -134,3 +134,30 @@ def test_c3d_events_win_and_name_the_side(shared_data):
     np.testing.assert_allclose(ev.select(FO, "Right"), [0.635], atol=1e-4)
     assert "C3D events" in step.parameters["source"]
     assert stance_intervals(ev, "Right", (0.0, 1.535))[0] == pytest.approx((0.025, 0.635), abs=1e-4)
+
+
+def test_side_option_and_config_key(tmp_path, shared_data):
+    import contextlib
+    import io
+
+    from myoforce.cli import main
+    from myoforce.errors import InputFileError
+    from myoforce.examples import example_model_path
+    from myoforce.pipeline.config import RunConfig, load_config
+
+    cfg = tmp_path / "run.toml"
+    cfg.write_text('[trial]\nside = "l"\n')
+    assert load_config(cfg).side == "l"
+    assert load_config(cfg, side="both").side == "both"  # the command line wins
+    cfg.write_text('[trial]\nside = "left"\n')
+    with pytest.raises(InputFileError, match="trial.side"):
+        load_config(cfg)
+    assert RunConfig().side is None
+    # the one-leg (right) example model has no left leg: refused before IK, ID or any solve
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        rc = main(["run", "--model", str(example_model_path()), "--trial",
+                   str(shared_data("equinus-gait-moissenet2019") / "normal02_out.c3d"), "--side", "l",
+                   "--methods", "so-II", "--out", str(tmp_path / "out"), "--no-progress"])
+    assert rc == 1 and "no left leg" in err.getvalue()
+    assert not (tmp_path / "out" / "metrics.json").exists()

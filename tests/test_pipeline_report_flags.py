@@ -116,3 +116,13 @@ def test_partial_body_reason():
     assert "31 %" in flags.partial_body_reason(P())
     P.mass_fraction = None
     assert flags.partial_body_reason(P()) is None
+
+
+def test_hip_band_is_the_orthoload_walking_range(shared_data):
+    """The hip band constant against the OrthoLoad files it cites (Bergmann et al. 2016, 10 subjects)."""
+    from myoforce.validation.references import orthoload_walking_range
+
+    lo, hi = orthoload_walking_range(shared_data("orthoload-hip-peak-forces-bergmann2016"))
+    band = IN_VIVO_WALKING_PEAKS["hip"]
+    # the constant is the range rounded to 1 %BW (216.6 and 281.7 in the files)
+    assert band.low == pytest.approx(lo, abs=0.5) and band.high == pytest.approx(hi, abs=0.5)
