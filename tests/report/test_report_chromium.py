@@ -51,12 +51,13 @@ def _cli(*argv) -> str:
     return out.getvalue()
 
 
-def _render(exe, path, tmp, name):
+def _render(exe, path, tmp, name, screenshot=False):
     url = path.resolve().as_uri()
     common = [exe, *_FLAGS, f"--user-data-dir={tmp / ('profile-' + name)}", "--virtual-time-budget=8000"]
     png = tmp / f"{name}.png"
-    subprocess.run([*common, f"--screenshot={png}", "--window-size=1200,9000", url],
-                   check=True, capture_output=True, timeout=180)
+    if screenshot:  # one page is enough to see that the plots are painted
+        subprocess.run([*common, f"--screenshot={png}", "--window-size=1200,9000", url],
+                       check=True, capture_output=True, timeout=180)
     dom = subprocess.run([*common, "--dump-dom", url], check=True, capture_output=True, timeout=180,
                          text=True).stdout
     return {"html": path.read_text(encoding="utf-8"), "dom": dom, "png": png}
@@ -76,7 +77,7 @@ def rendered(shared_data, tmp_path_factory):
     # 1a. myoforce run from TRC + GRF + ExternalLoads
     _cli("run", "--model", model, "--markers", trc, "--grf", mot, "--external-loads", xml,
          "--methods", "so-II,so-opensim", "--out", tmp / "run", "--no-progress")
-    out["run"] = _render(exe, tmp / "run" / "report.html", tmp, "run")
+    out["run"] = _render(exe, tmp / "run" / "report.html", tmp, "run", screenshot=True)
     # 1b. the stage commands into one folder, then myoforce report on it
     st = tmp / "stages"
     st.mkdir()

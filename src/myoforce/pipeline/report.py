@@ -370,7 +370,9 @@ def _contact_section(inputs: ReportInputs, sides: _Sides) -> Section | None:
         panels.append(Panel(j, title, f"resultant contact force ({unit})", side, tuple(traces), band=b))
     if not panels:
         return None
-    return Section("contact", "Joint contact forces", "Resultant joint reaction force per joint (hip, knee and ankle "
+    measured = any(t.role == "measured" for p in panels for t in p.traces)
+    return Section("contact", "Joint contact forces", ("Black dashed: measured (--reference-contact). " if measured else "")
+                   + "Resultant joint reaction force per joint (hip, knee and ankle "
                    "of the analysed side; every joint is in the table and in <method>/contact_forces.sto), in % of body "
                    "weight. Band: the published in-vivo range of the peak in level walking (hip: OrthoLoad, Bergmann et "
                    "al. 2016; knee: D'Lima et al. 2013, Kutzner et al. 2010). Frames a method did not solve are not "

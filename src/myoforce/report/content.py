@@ -45,7 +45,7 @@ class Trace:
     label : str
         Legend entry (a method's name, ``inverse dynamics``, ``EMG envelope``, ``measured``).
     role : {"method", "id", "emg", "measured", "kinematics"}
-        How it is drawn: a method's colour; black dashed; a grey area; black; black solid.
+        How it is drawn: a method's colour; black dashed; a grey area; black dashed; black solid.
     time : ndarray of shape (n,), s, or None
     values : ndarray of shape (n,) or None
         In the panel's unit; NaN is not drawn (frames a method did not solve).

@@ -76,9 +76,9 @@ def _draw_time(ax, tr, color):
         return
     if tr.role == "emg":
         ax.fill_between(tr.time, 0, np.nan_to_num(tr.values), color=EMG_COLOR, alpha=0.35, lw=0, label=tr.label)
-    elif tr.role == "id":
+    elif tr.role in ("id", "measured"):
         ax.plot(tr.time, tr.values, color="k", lw=1.8, ls="--", label=tr.label)
-    elif tr.role in ("kinematics", "measured"):
+    elif tr.role == "kinematics":
         ax.plot(tr.time, tr.values, color="k", lw=1.6, label=tr.label)
     else:
         ax.plot(tr.time, tr.values, color=color, lw=1.2, label=tr.label)
@@ -95,7 +95,7 @@ def _draw_cycle(ax, tr, color):
         if has_sd:
             ax.plot(c.percent, hi, color=EMG_COLOR, lw=0.6, ls=":")
         return
-    col, ls, lw = ((("k", "--", 1.8) if tr.role == "id" else ("k", "-", 1.6))
+    col, ls, lw = ((("k", "--", 1.8) if tr.role in ("id", "measured") else ("k", "-", 1.6))
                    if tr.role in ("id", "kinematics", "measured") else (color, "-", 1.2))
     if has_sd:
         ax.fill_between(c.percent, lo, hi, color=col if col != "k" else "0.5", alpha=0.18, lw=0)
