@@ -450,7 +450,32 @@ def run_report(folder, *, out=None, model=None, trial=None, grf=None, external_l
     content = build_content(inputs)
     write_json(metrics_out, metrics)
     write_report(out, content)
+    _record_in_folder(out.parent, [out, metrics_out])
     return out, content
+
+
+def _record_in_folder(folder: Path, written) -> None:
+    """A report written into a folder claimed by a run (``.myoforce-outputs.json``, pipeline/folders.py)
+    becomes that run's: a later ``--overwrite`` of the run removes it with the rest, so that a report
+    never outlives the results it was drawn from."""
+    from ..io.atomic import atomic_write
+    from .folders import RECORD
+
+    record = folder / RECORD
+    if not record.is_file():
+        return
+    try:
+        data = json.loads(record.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return  # an unreadable record is the run's problem (claim_folder says so); the report is written
+    files = list(data.get("files", []))
+    for p in written:
+        rel = Path(p).resolve().relative_to(folder.resolve()).as_posix()
+        if rel not in files:
+            files.append(rel)
+    data["files"] = files
+    with atomic_write(record) as fh:
+        json.dump(data, fh, indent=1, default=str)
 
 
 def _id_record(files: FolderFiles, model, kin_ts, grf, external_loads) -> dict | None:

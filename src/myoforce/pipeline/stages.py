@@ -18,9 +18,18 @@ from .config import RunConfig
 from .problem import geometry_coordinates
 from .results import ContactResult, MethodResult
 
-__all__ = ["resolve_emg_mapping", "emg_envelopes", "model_frame", "scale_stage",
+__all__ = ["detect_events", "resolve_emg_mapping", "emg_envelopes", "model_frame", "scale_stage",
            "kinematics_stage", "dynamics_stage", "geometry_stage", "solve_method", "contact_inputs",
            "contact_stage", "body_mass"]
+
+
+def detect_events(trial: Trial) -> tuple[Events, ProvenanceStep]:
+    """Gait events of ``trial`` alone: its C3D events merged with those detected on its force plates
+    (:func:`myoforce.pipeline.gait_events.run_events` without inverse dynamics; ``myoforce run`` calls
+    that after inverse dynamics, whose plate assignment names the foot of a contact no event names)."""
+    from .gait_events import run_events
+
+    return run_events(trial, trial)
 
 
 def resolve_emg_mapping(channels, muscles, config: RunConfig, profile) -> dict[str, tuple[str, ...]]:
