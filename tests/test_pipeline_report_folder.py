@@ -127,3 +127,97 @@ def test_demo_says_why_it_is_implausible(demo_run):
     mass = result.body_weight / 9.80665
     assert np.max(np.abs(mo.channel("hip_flexion_r"))) / mass == pytest.approx(2.2, abs=0.05)
     assert np.max(np.abs(mo.channel("knee_angle_r"))) / mass == pytest.approx(1.4, abs=0.05)
+
+
+@pytest.fixture(scope="module")
+def equinus_stages(shared_data, tmp_path_factory):
+    """``myoforce run`` on equinus normal02 (right-leg example model), and a folder of stage outputs
+    of the same trial: the run's kinematics, moments and so-II solution with the EMG envelopes of the
+    stage command ``myoforce emg`` (the run's preset, peak-normalized), reported by ``myoforce report``."""
+    import contextlib
+    import io
+    import shutil
+    import warnings
+
+    from myoforce.cli import main
+    from myoforce.examples import example_model_path
+    from myoforce.pipeline.config import RunConfig
+
+    def cli(*argv):
+        err = io.StringIO()
+        with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(err):
+            rc = main([str(a) for a in argv])
+        assert rc == 0, f"myoforce {argv[0]} exited {rc}: {err.getvalue()[-2000:]}"
+        return err.getvalue()
+
+    c3d = shared_data("equinus-gait-moissenet2019") / "normal02_out.c3d"
+    model = example_model_path()
+    tmp = tmp_path_factory.mktemp("equinus")
+    run, st = tmp / "run", tmp / "stages"
+    cli("run", "--model", model, "--trial", c3d, "--methods", "so-II", "--out", run, "--no-progress")
+    st.mkdir()
+    for name in ("kinematics.sto", "joint_moments.sto"):
+        shutil.copy(run / name, st / name)
+    shutil.copytree(run / "so-II", st / "so-II")
+    cli("emg", c3d, "--preset", RunConfig().emg_preset, "--normalize", "peak", "--out", st / "envelopes.sto")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        path, content = run_report(st, model=model, trial=c3d)
+    return {"run": run, "stages": st, "c3d": c3d, "model": model, "path": path, "content": content,
+            "warnings": [str(w.message) for w in caught]}
+
+
+def test_report_of_stage_outputs_with_emg(equinus_stages):
+    """The EMG section of a folder report, from ``myoforce emg``'s file.
+
+    Oracles: r recomputed with NumPy from the written files (so-II/activations.sto and the envelope
+    file, linearly interpolated onto the solution's frames, negative ringing set to 0 as docs/report.md
+    says); the run's own metrics, whose envelopes came from the C3D in memory through the same preset
+    and normalization (so equal to float round-off of the .sto text: 1e-9).
+    """
+    from myoforce.io.sto import read_sto
+    from myoforce.model.profile import read_model_profile
+
+    d = equinus_stages
+    st, content = d["stages"], d["content"]
+    m = json.loads((st / "report_metrics.json").read_text())
+    assert m["inputs"]["emg"].endswith("envelopes.sto") and m["inputs"]["solutions"][0].endswith("so-II")
+    env = read_sto(st / "envelopes.sto", rotational=())
+    act = read_sto(st / "so-II" / "activations.sto", rotational=())
+    mapping = read_model_profile(d["model"]).emg_mapping
+    pairs = [(ch, mu) for ch in env.labels for mu in mapping.get(ch, ()) if mu in act.labels]
+    assert len(pairs) >= 10  # 10 EMG channels of the right leg, glutei mapped to several bundles
+    folder = m["methods"]["so-II"]["muscles"]
+    run = json.loads((d["run"] / "metrics.json").read_text())["methods"]["so-II"]["muscles"]
+    assert set(folder) == {mu for _, mu in pairs} == set(run)
+    for ch, mu in pairs:
+        e = np.maximum(np.interp(act.time, env.time, env.channel(ch)), 0.0)
+        r = np.corrcoef(act.channel(mu), e)[0, 1]
+        assert folder[mu]["r"] == pytest.approx(r, abs=1e-9), mu
+        for k in ("r", "xcorr", "lag_s", "concordance_percent"):
+            assert folder[mu][k] == pytest.approx(run[mu][k], abs=1e-9), (mu, k)
+    # the section: one panel per muscle with EMG, the envelope and so-II with an on/off bar each
+    sec = next(s for s in content.sections if s.id == "activations")
+    assert {p.key for p in sec.panels} == set(folder)
+    for p in sec.panels:
+        assert [t.role for t in p.traces] == ["emg", "method"] and [b.label for b in p.onoff] == ["EMG", "so-II"]
+        assert all(b.time_intervals and b.cycle_intervals for b in p.onoff), p.key
+    assert set(m["emg_onoff"]["signals"]) == {"EMG", "so-II"}
+
+
+def test_report_of_stage_outputs_uses_the_c3d_events(equinus_stages):
+    """Events, stance and cycles from ``--trial T.c3d`` (PROVENANCE.md: RHS 0.025, RTO 0.635, RHS 1.010 s),
+    the same as the run's; the plate-to-foot assignment that only names contacts no C3D event names
+    is in the provenance, its warnings are not the report's (the run's kinematics are in the example
+    model's sagittal frame, not the C3D's)."""
+    d = equinus_stages
+    content = d["content"]
+    right = next(s for s in content.sides if s.side == "Right")
+    assert [s.side for s in content.sides] == ["Right"]
+    assert right.stance[0] == pytest.approx((0.025, 0.635), abs=1e-3)
+    run = json.loads((d["run"] / "metrics.json").read_text())
+    m = json.loads((d["stages"] / "report_metrics.json").read_text())
+    assert m["gait"]["per_side"]["Right"]["stance_s"] == run["gait"]["per_side"]["Right"]["stance_s"]
+    assert not [w for w in d["warnings"] if "not applied" in w], d["warnings"]
+    steps = {s["step"]: s["parameters"] for s in m["provenance"]}
+    assert steps["plate_assignment"]["mode"] == "automatic" and steps["gait_events"]["events_of_unknown_foot"] == 0

@@ -359,15 +359,14 @@ def run_report(folder, *, out=None, model=None, trial=None, grf=None, external_l
     body_weight = None if body_mass is None else body_mass * GRAVITY
     events = Events()
     grf_source = None
-    if c3d is not None:
-        grf_source = c3d if grf is None else grf
-        events, step = run_events(c3d, grf_source, external_loads=external_loads,
-                                  loads_record=_id_record(files, m, kin_ts, c3d, external_loads))
-        steps.append(step)
-    elif grf is not None:
-        grf_source = str(grf)
-        events, step = run_events(Trial(source=str(grf)), grf_source, external_loads=external_loads,
-                                  loads_record=_id_record(files, m, kin_ts, grf_source, external_loads))
+    if c3d is not None or grf is not None:
+        grf_source = (c3d if grf is None else grf) if c3d is not None else str(grf)
+        record = _id_record(files, m, kin_ts, grf_source, external_loads)
+        if record is not None and record.get("mode") == "automatic":
+            steps.append(ProvenanceStep("plate_assignment", {
+                "function": "myoforce.model.external_loads.assign_plates (on the kinematics file)", **record}))
+        events, step = run_events(c3d if c3d is not None else Trial(source=str(grf)), grf_source,
+                                  external_loads=external_loads, loads_record=record)
         steps.append(step)
     elif run_metrics.get("events"):
         ev = run_metrics["events"]
@@ -488,10 +487,19 @@ def _id_record(files: FolderFiles, model, kin_ts, grf, external_loads) -> dict |
             return dict(s.get("parameters", {}))
     if model is None or kin_ts is None:
         return None
+    import warnings
+
     from ..model.external_loads import assign_plates, plates_from_mot, plates_from_trial
 
     plates = plates_from_trial(grf) if isinstance(grf, Trial) else plates_from_mot(Path(grf))
-    return {"mode": "automatic", "assignments": [a.__dict__ for a in assign_plates(model, kin_ts, plates)]}
+    # the assignment only names the foot of a contact no trial event names: its warnings (a plate not
+    # applied) are about inverse dynamics, not the report; a contact it leaves unnamed is warned about
+    # by run_events ("of unknown foot"). They are kept in the record (the provenance step plate_assignment).
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assignments = assign_plates(model, kin_ts, plates)
+    return {"mode": "automatic", "assignments": [a.__dict__ for a in assignments],
+            "warnings": [str(w.message) for w in caught]}
 
 
 def _geometry(m, q: TimeSeries, moments: TimeSeries, time: np.ndarray):
