@@ -143,3 +143,19 @@ def test_bad_options(ss1, tmp_path, capsys, extra, fragment):
     out = tmp_path / "x.sto"
     _fails(capsys, ["emg", str(ss1), *extra, "--out", str(out)], fragment)
     assert not out.exists()
+
+
+def test_no_filter_options_use_the_run_default_preset(ss1, tmp_path):
+    """Without --preset or filter options `myoforce emg` uses `myoforce run`'s default preset
+    (bp30-300 Hz band, |.|, 25 Hz low-pass, designed order 4 — signal.presets); the envelopes must
+    equal SciPy's filters of the raw ezc3d samples with that preset's settings (1e-9 relative: the
+    same filter design in double precision)."""
+    from myoforce.pipeline.config import RunConfig
+
+    assert RunConfig().emg_preset == "bp30-300_lp25_o4"
+    out = tmp_path / "default.sto"
+    assert main(["emg", str(ss1), "--out", str(out)]) == 0
+    t, x, labels = read_table(out)
+    ref = scipy_envelopes(ss1, (30.0, 300.0), 25.0, 4, labels)
+    assert x.shape == ref.shape
+    assert np.max(np.abs(x - ref)) <= 1e-9 * np.max(np.abs(ref))

@@ -24,7 +24,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("path", metavar="PATH", help="C3D file with EMG channels")
     p.add_argument("--out", required=True, metavar="FILE.sto", help="output file (written atomically)")
     p.add_argument("--channels", nargs="+", metavar="NAME", help="EMG channels (default: every channel recognised as EMG)")
-    p.add_argument("--preset", metavar="NAME", help="a named pipeline (bp30-300_lp25_o4, bp20-400_lp10_o2, hp30_lp6_o4)")
+    p.add_argument("--preset", metavar="NAME", help="a named pipeline (bp30-300_lp25_o4, bp20-400_lp10_o2, hp30_lp6_o4); default bp30-300_lp25_o4, as myoforce run")
     p.add_argument("--band", nargs=2, type=float, metavar=("LO", "HI"), help="band-pass edges, Hz")
     p.add_argument("--highpass", type=float, metavar="HZ", help="high-pass cutoff, Hz (instead of --band)")
     p.add_argument("--lowpass", type=float, metavar="HZ", help="envelope low-pass cutoff, Hz")

@@ -20,17 +20,24 @@ class EnvelopeRun:
 
 
 def envelope_pipeline(*, preset=None, band=None, highpass=None, lowpass=None, order=None, clip_nyquist=False):
-    """The :class:`~myoforce.signal.EnvelopePipeline` of a preset name or of explicit filter options."""
+    """The :class:`~myoforce.signal.EnvelopePipeline` of a preset name or of explicit filter options.
+
+    Neither given: the run's default preset (:attr:`~myoforce.pipeline.config.RunConfig.emg_preset`).
+    """
     from ..signal import EnvelopePipeline, get_preset
 
     above = "clip" if clip_nyquist else "raise"
     custom = band is not None or highpass is not None or lowpass is not None or order is not None
     if preset and custom:
         raise ValueError("give --preset or --band/--highpass/--lowpass/--order, not both")
+    if not preset and not custom:
+        from .config import RunConfig
+
+        preset = RunConfig().emg_preset  # the same default as `myoforce run`
     if preset:
         return get_preset(preset, above_nyquist=above)
     if lowpass is None:
-        raise ValueError("give --preset NAME, or --lowpass F (with --band LO HI or --highpass F)")
+        raise ValueError("give --lowpass F with --band LO HI or --highpass F (or --preset NAME)")
     if band is not None and highpass is not None:
         raise ValueError("give --band or --highpass, not both")
     return EnvelopePipeline(lowpass=lowpass, band=tuple(band) if band else None, highpass=highpass,
