@@ -111,9 +111,11 @@ def test_sto_write_rotational_subset(tmp_path):
 def test_sto_write_vectors_and_nan(tmp_path):
     values = np.arange(2 * 2 * 3, dtype=float).reshape(2, 2, 3)
     values[1, 0, 2] = np.nan
-    ts = TimeSeries([0.0, 0.5], values, ["F1", "F2"], "N", frame="opensim", name="forces")
+    ts = TimeSeries([0.0, 0.5], values, ["F1", "F2"], "N", frame="opensim", name="forces",
+                    missing="plate not loaded")
     out = tmp_path / "f.sto"
     write_sto(out, ts)
+    assert "nan=plate not loaded\n" in out.read_text()  # the meaning of NaN is in the header
     table, _, back_values = opensim_table(out)
     assert list(table.getColumnLabels()) == ["F1_x", "F1_y", "F1_z", "F2_x", "F2_y", "F2_z"]
     np.testing.assert_array_equal(back_values, values.reshape(2, 6))  # NaN == NaN here
@@ -123,6 +125,7 @@ def test_sto_write_vectors_and_nan(tmp_path):
     back = read_sto(out)
     assert back.labels == ("F1_x", "F1_y", "F1_z", "F2_x", "F2_y", "F2_z")
     assert set(back.units) == {"N"}
+    assert back.missing == "plate not loaded"
 
 
 def test_sto_write_is_atomic(tmp_path, kinematics, monkeypatch):

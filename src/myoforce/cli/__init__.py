@@ -2,6 +2,21 @@
 
 Each sub-command lives in its own module of this package, which defines ``add_parser(subparsers)``
 and ``run(args) -> int``. Modules import their heavy dependencies inside ``run``.
+
+Every failure ends in exactly one line on stderr, ``myoforce <command>: error: <message>
+(<ErrorClass>)``, and a non-zero exit status (:data:`EXIT_CODES`, the README's "Exit status"):
+
+====  =====================================================================================
+0     success
+1     error: bad input, one of myoforce's errors (:class:`~myoforce.errors.MyoforceError`) naming
+      the file, channel or parameter; an output that cannot be written (``OSError`` naming the
+      output); an option value or combination refused (``ValueError``, ``TypeError``,
+      ``KeyError``)
+2     bad command line (argparse)
+70    internal error: any other exception (``MemoryError``, ``RuntimeError`` from a native
+      library ...), a bug of myoforce: rerun with ``--debug`` and report it
+130   interrupted (Ctrl-C)
+====  =====================================================================================
 """
 
 from __future__ import annotations
@@ -14,7 +29,16 @@ import sys
 import traceback
 import warnings
 
-__all__ = ["main"]
+__all__ = ["main", "EXIT_CODES", "error_line", "exit_code"]
+
+#: exit status of ``myoforce`` by outcome (module docstring; README "Exit status")
+EXIT_CODES = {
+    "success": 0,
+    "error": 1,
+    "usage": 2,
+    "internal": 70,
+    "interrupted": 130,
+}
 
 # sub-command name -> module (in stage order); only modules that exist are offered.
 _COMMANDS = {
@@ -74,7 +98,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.command is None:
         parser.print_help()
-        return 2
+        return EXIT_CODES["usage"]
     try:
         from .status import print_last
 
@@ -83,7 +107,7 @@ def main(argv: list[str] | None = None) -> int:
         return print_last(status)  # an "incomplete" reason is the last line, after the warnings
     except KeyboardInterrupt:
         print("myoforce: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_CODES["interrupted"]
     except BrokenPipeError:  # e.g. `myoforce info x.c3d | head`: the reader left, not an error
         import os
 
@@ -93,9 +117,31 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as exc:  # one line for users, the traceback with --debug
         if debug:
             traceback.print_exc()
-        name = type(exc).__name__
-        print(f"myoforce {args.command}: error: {exc} ({name})", file=sys.stderr)
-        return 1
+        print(error_line(args.command, exc), file=sys.stderr)
+        return exit_code(exc)
+
+
+def exit_code(exc: BaseException) -> int:
+    """The exit status for an exception that ended a command (:data:`EXIT_CODES`)."""
+    from ..errors import MyoforceError
+
+    if isinstance(exc, (MyoforceError, OSError, ValueError, TypeError, LookupError)):
+        return EXIT_CODES["error"]
+    return EXIT_CODES["internal"]
+
+
+def error_line(command: str, exc: BaseException) -> str:
+    """The one line printed for an exception: ``myoforce <command>: error: <message> (<Class>)``;
+    any other exception than myoforce's errors, an OSError (output) or an option error
+    (ValueError, TypeError, LookupError) is an internal error, said so."""
+    from ..errors import MyoforceError, one_line
+
+    name = type(exc).__name__
+    message = one_line(exc if str(exc) else repr(exc))
+    if isinstance(exc, (MyoforceError, OSError, ValueError, TypeError, LookupError)):
+        return f"myoforce {command}: error: {message} ({name})"
+    return (f"myoforce {command}: internal error: {message} ({name}); this is a bug of myoforce: rerun with "
+            "--debug and report the traceback")
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -52,10 +52,11 @@ from ..backends import import_opensim
 from ..data.kinematics import Kinematics
 from ..data.timeseries import TimeSeries
 from ..data.trial import ProvenanceStep
-from ..errors import ChannelError, DataQualityWarning, ModelError
+from ..data.limits import check_kinematics, check_series, check_values
+from ..errors import ChannelError, DataQualityWarning, InputDataError, InputFileError, ModelError
 from ..model.external_loads import prepare_external_loads
 from ..model.id import mobility_order
-from ..model.osim import OsimModel, quiet_opensim, as_model
+from ..model.osim import OsimModel, as_model, check_opensim_xml, opensim_message, quiet_opensim
 from .frames import (
     LOAD_COMPONENTS,
     LOAD_UNITS,
@@ -186,10 +187,17 @@ class ContactForces:
 # ----------------------------------------------------------------------------- inputs
 def read_forces(path) -> TimeSeries:
     """Actuator forces from an OpenSim forces ``.sto`` (StaticOptimization ``_force.sto``, CMC
-    ``Actuation_force.sto``, or ``myoforce solve``'s ``forces.sto``): N or N*m, nothing converted."""
+    ``Actuation_force.sto``, or ``myoforce solve``'s ``forces.sto``): N or N*m, nothing converted.
+
+    Raises
+    ------
+    InputFileError
+        The reader's checks (:func:`myoforce.io.sto.read_sto`), and a NaN anywhere: a force must
+        be given for every actuator at every frame (docs/robustness.md)."""
     from ..io.sto import read_sto
 
     ts = read_sto(path, rotational=())
+    check_values(ts.values, ts.labels, ts.units, path, time=ts.time, allow_nan=False)
     return ts
 
 
@@ -269,11 +277,45 @@ def _coerce_kinematics(kinematics, model: OsimModel) -> Kinematics:
     raise TypeError(f"kinematics must be Kinematics or a coordinates .mot/.sto path, got {type(kinematics).__name__}")
 
 
-def _check_covers(name: str, span: tuple[float, float], time: np.ndarray) -> None:
+def _check_covers(name: str, span: tuple[float, float], time: np.ndarray, kin_name: str = "kinematics") -> None:
     t0, t1 = float(time[0]), float(time[-1])
     if span[0] > t0 + _TIME_TOL or span[1] < t1 - _TIME_TOL:
-        raise ValueError(f"{name} span {span[0]:.6g}-{span[1]:.6g} s but the kinematics span "
-                         f"{t0:.6g}-{t1:.6g} s; {name} must cover every kinematics frame")
+        raise InputDataError(f"{name} span {span[0]:.6g}-{span[1]:.6g} s but the kinematics {kin_name!r} span "
+                             f"{t0:.6g}-{t1:.6g} s; {name} must cover every kinematics frame")
+
+
+def _check_inputs(kin: Kinematics, forces, external_loads, grf, actuators) -> None:
+    """The entry checks of :func:`joint_reaction_forces` (docs/robustness.md): the kinematics and
+    an in-memory forces table hold a sane time grid and no NaN, a GRF table no NaN force, and every
+    XML file handed to OpenSim passes :func:`myoforce.model.osim.check_opensim_xml`."""
+    from ..model.external_loads import check_grf_table
+
+    check_kinematics(kin)
+    if isinstance(forces, TimeSeries):
+        check_series(forces, forces.name or "forces TimeSeries", what="column")
+    for loads in (external_loads, grf):
+        if isinstance(loads, TimeSeries):
+            check_series(loads, loads.name or "GRF TimeSeries", allow_nan=True, what="column")
+            check_grf_table(loads, loads.name or "GRF TimeSeries", from_file=False)
+    if isinstance(external_loads, (str, Path)) and Path(external_loads).suffix.lower() == ".xml":
+        check_opensim_xml(external_loads, "ExternalLoads XML")
+    if actuators is not None:
+        _check_actuator_names(check_opensim_xml(actuators, "actuators XML (ForceSet)"))
+
+
+def _check_actuator_names(path: Path) -> None:
+    """A ForceSet file naming one actuator twice is refused here, naming the file (OpenSim would
+    keep one of them silently and the forces file would be blamed)."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.parse(path).getroot()
+    seen = set()
+    for objects in root.iter("objects"):
+        for elem in objects:
+            name = elem.get("name", "")
+            if name in seen:
+                raise InputFileError(path, f"actuator {name!r} appears twice")
+            seen.add(name)
 
 
 def _interp(time_from: np.ndarray, values: np.ndarray, time_to: np.ndarray) -> np.ndarray:
@@ -386,6 +428,7 @@ def joint_reaction_forces(model, kinematics, forces, *, external_loads=None, grf
                                     or not (math.isfinite(body_weight) and body_weight > 0)):
         raise ValueError(f"body_weight must be a weight in N (finite, > 0), got {body_weight!r}")
     kin = _coerce_kinematics(kinematics, m)
+    _check_inputs(kin, forces, external_loads, grf, actuators)
     chosen = resolve_joints(describe_joints(m.opensim_model), joints, m.name)
     with tempfile.TemporaryDirectory(prefix="myoforce_jr_") as tmp:
         prep = _prepare_model(osim, m, kin, forces, external_loads, grf, actuators, accelerations, Path(tmp),
@@ -393,6 +436,12 @@ def joint_reaction_forces(model, kinematics, forces, *, external_loads=None, grf
                               lab_to_opensim=lab_to_opensim, other_actuators=other_actuators)
         values, unbalanced = _run(osim, prep.model, prep.state, kin, prep.applied, prep.unbalanced_actuators,
                                   chosen, frame)
+    if not np.all(np.isfinite(values)):
+        k, j = (int(x) for x in np.argwhere(~np.isfinite(values).reshape(values.shape[0], -1))[0])
+        raise InputDataError(f"joint reactions of model {str(m.path or m.name)!r} with kinematics "
+                             f"{kin.coordinates.name or 'kinematics'!r} and forces {prep.forces.source!r} are not finite "
+                             f"at t = {float(kin.time[k]):.6g} s; check these inputs (and the external loads) near "
+                             "that time")
     if body_weight is None:
         body_weight = m.mass * prep.gravity
     time = np.asarray(kin.time, dtype=float)
@@ -448,7 +497,8 @@ def _prepare_model(osim, m: OsimModel, kin: Kinematics, forces, external_loads, 
     actuator_names = [acts.get(i).getName() for i in range(acts.getSize())]
     coordinate_names = [c.name for c in m.coordinates]
     fr = _coerce_forces(forces, actuator_names, coordinate_names, m.name, actuators is not None)
-    _check_covers("forces", (float(fr.time[0]), float(fr.time[-1])), time)
+    _check_covers(f"forces {fr.source!r}", (float(fr.time[0]), float(fr.time[-1])), time,
+                  kin.coordinates.name or "kinematics")
     missing = [n for n in actuator_names if n not in fr.by_actuator]
     if other_actuators is None:
         other_actuators = "zero" if _is_solution(forces) else "error"
@@ -468,7 +518,8 @@ def _prepare_model(osim, m: OsimModel, kin: Kinematics, forces, external_loads, 
                          f"{om.getConstraintSet().getSize()}")
     loads = prepare_external_loads(m, kin.coordinates, external_loads, grf, folder, **load_options)
     if loads.span is not None:
-        _check_covers("external loads", loads.span, time)
+        _check_covers(f"external loads {loads.record.get('grf', '')!r}", loads.span, time,
+                      kin.coordinates.name or "kinematics")
     gen_names = {c: f"myoforce_generalized_force_{c}" for c in fr.generalized}
     for c, name in gen_names.items():
         om.addForce(_coordinate_actuator(osim, c, name))
@@ -492,14 +543,11 @@ def _prepare_model(osim, m: OsimModel, kin: Kinematics, forces, external_loads, 
 
 
 def _add_actuators_xml(osim, om, path: Path) -> list[str]:
-    from ..errors import InputFileError
-
-    if not path.is_file():
-        raise InputFileError(path, "actuators XML not found")
+    check_opensim_xml(path, "actuators XML (ForceSet)")
     try:
         fs = osim.ForceSet(str(path))
     except Exception as exc:  # OpenSim's own message
-        raise InputFileError(path, f"OpenSim cannot read this ForceSet: {exc}") from None
+        raise InputFileError(path, f"OpenSim cannot read this ForceSet: {opensim_message(exc)}") from None
     if fs.getSize() == 0:
         raise InputFileError(path, "no actuators in this ForceSet file")
     names = []

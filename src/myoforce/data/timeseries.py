@@ -39,6 +39,12 @@ class TimeSeries:
         ``"allow"``: NaN marks a missing sample (an occluded marker, an undefined centre of
         pressure) and is kept as such; ``"forbid"``: any NaN raises ``ValueError`` at construction.
         Infinite values are always rejected.
+    name : str, optional
+        What the series is (a file name, ``"markers"``), for messages.
+    missing : str, optional
+        What a NaN sample means in this series (``"marker not visible"``), or ``""`` when NaN has
+        no declared meaning. Writers refuse to write NaN without one (docs/robustness.md) and
+        write it in the file header; readers restore it.
 
     Notes
     -----
@@ -53,6 +59,7 @@ class TimeSeries:
     frame: str = "lab"
     nan_policy: NanPolicy = "allow"
     name: str = field(default="", compare=False)
+    missing: str = field(default="", compare=False)
 
     def __post_init__(self):
         time = _frozen_array(self.time, "time")
@@ -104,6 +111,8 @@ class TimeSeries:
         for label, unit in zip(labels, units):
             if not isinstance(unit, str) or not unit:
                 raise ValueError(f"channel {label!r}{where} has no unit (got {unit!r})")
+        if not isinstance(self.missing, str) or any(c in self.missing for c in "\r\n"):
+            raise ValueError(f"missing{where} must be a one-line str, got {self.missing!r}")
         if self.nan_policy not in ("allow", "forbid"):
             raise ValueError(f"nan_policy must be 'allow' or 'forbid', got {self.nan_policy!r}")
         if np.any(np.isinf(values)):

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 from typing import Any, Mapping
@@ -100,7 +102,23 @@ class ProvenanceStep:
         object.__setattr__(self, "parameters", MappingProxyType(dict(self.parameters)))
 
     def as_dict(self) -> dict:
-        return {"step": self.step, "parameters": dict(self.parameters)}
+        """``{"step", "parameters"}``, JSON-ready: a non-finite float (``constraint_weight=inf``)
+        becomes the string ``"inf"``, ``"-inf"`` or ``"nan"`` (JSON has no such numbers)."""
+        return {"step": self.step, "parameters": _json_safe(dict(self.parameters))}
+
+
+def _json_safe(x):
+    if isinstance(x, float) and not math.isfinite(x):
+        return "nan" if math.isnan(x) else ("inf" if x > 0 else "-inf")
+    if isinstance(x, Mapping):
+        return {k: _json_safe(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return type(x)(_json_safe(v) for v in x) if isinstance(x, list) else [_json_safe(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _json_safe(x.tolist())
+    if isinstance(x, np.floating):
+        return _json_safe(float(x))
+    return x
 
 
 @dataclass(frozen=True, eq=False)

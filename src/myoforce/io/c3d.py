@@ -16,12 +16,16 @@ import numpy as np
 
 from ..data import Events, ForcePlate, ProvenanceStep, Subject, TimeSeries, Trial
 from ..errors import ChannelError, DataQualityWarning, InputFileError
-from ._c3d_check import check_complete, check_data_size, check_parameter_section, check_signature
+from ..data.limits import MAX_ABS_TIME, check_time_grid, check_values
+from ._c3d_check import check_layout, check_signature, read_parameters
 from ._c3d_emg import looks_like_emg
 from ._units import si_factor
 from ._forceplates import N_CHANNELS, SUPPORTED_TYPES, plate_axes, plate_loads
 
-__all__ = ["read_c3d", "NON_MARKER_POINT_GROUPS"]
+__all__ = ["read_c3d", "NON_MARKER_POINT_GROUPS", "MISSING_MARKER"]
+
+#: what NaN means in marker trajectories read from a C3D file
+MISSING_MARKER = "marker not visible in that frame (residual < 0, or stored as (0, 0, 0) or NaN)"
 
 #: POINT parameters whose labels name computed quantities, not positions (excluded from markers)
 NON_MARKER_POINT_GROUPS = ("ANGLES", "FORCES", "MOMENTS", "POWERS", "SCALARS", "REACTIONS")
@@ -165,13 +169,15 @@ def read_c3d(path, *, emg_labels: Sequence[str] | None = None, cop_threshold: fl
     cop_threshold = float(cop_threshold)
 
     path = Path(path)
-    if not path.exists():
+    if not path.exists() and not path.is_symlink():
         raise InputFileError(path, "does not exist")
     if path.is_dir():
         raise InputFileError(path, "is a directory, expected a C3D file")
-    header_bytes = check_signature(path)
-    check_parameter_section(path, header_bytes)  # ezc3d can crash on a corrupt section
-    check_data_size(path, header_bytes)
+    header_bytes = check_signature(path)  # a regular file of bounded size (FIFOs, devices refused)
+    # ezc3d trusts the file (it can crash on a corrupt parameter and sizes its allocations from
+    # the parameters): everything it relies on is checked first (docs/c3d.md, "Checks")
+    raw_params, processor = read_parameters(path, header_bytes)
+    layout = check_layout(path, header_bytes, raw_params, processor)
 
     import ezc3d
 
@@ -181,13 +187,12 @@ def read_c3d(path, *, emg_labels: Sequence[str] | None = None, cop_threshold: fl
         raise InputFileError(path, f"is not a readable C3D file (ezc3d: {exc})") from None
 
     params = c3d["parameters"]
-    header = c3d["header"]
-    _check_frames(path, header_bytes, c3d)
+    _check_frames(path, layout, c3d)
 
-    point_rate = float(header["points"]["frame_rate"] or (_first_number(params, "POINT", "RATE") or 0.0))
+    point_rate = layout.point_rate or float(c3d["header"]["points"]["frame_rate"] or 0.0)
     if not point_rate > 0:
         raise InputFileError(path, f"POINT:RATE must be > 0 Hz, found {point_rate}")
-    first_frame = int(header["points"]["first_frame"])
+    first_frame = int(c3d["header"]["points"]["first_frame"])
     start_time = first_frame / point_rate
 
     markers, point_info = _read_markers(path, c3d, params, point_rate, first_frame)
@@ -197,7 +202,7 @@ def read_c3d(path, *, emg_labels: Sequence[str] | None = None, cop_threshold: fl
     plate_channels = {lab for plate in plates for lab in plate[1]}
     emg = _select_emg(path, analogs, emg_labels, plate_channels)
     events = _read_events(path, params)
-    subject = _read_subject(params)
+    subject = _read_subject(path, params)
 
     step = ProvenanceStep(
         "read_c3d",
@@ -226,41 +231,16 @@ def read_c3d(path, *, emg_labels: Sequence[str] | None = None, cop_threshold: fl
     )
 
 
-def _check_frames(path: Path, header_bytes: bytes, c3d) -> None:
-    params = c3d["parameters"]
-    header = c3d["header"]
-    n_expected = None
-    start = _numbers(params, "TRIAL", "ACTUAL_START_FIELD")
-    end = _numbers(params, "TRIAL", "ACTUAL_END_FIELD")
-    if start is not None and end is not None and start.size >= 2 and end.size >= 2:
-        s = int(start.ravel()[0]) + 65536 * int(start.ravel()[1])
-        e = int(end.ravel()[0]) + 65536 * int(end.ravel()[1])
-        if e >= s > 0:
-            n_expected = e - s + 1
-    point_scale = _first_number(params, "POINT", "SCALE")
-    data_start = _first_number(params, "POINT", "DATA_START")
-    if data_start is None:
-        raise InputFileError(path, "has no POINT:DATA_START parameter; cannot locate the data section")
-    n_points = int(header["points"]["size"])
-    n_analogs = int(header["analogs"]["size"])
-    point_rate = float(header["points"]["frame_rate"] or 0.0)
-    analog_rate = float(header["analogs"]["frame_rate"] or 0.0)
-    per_frame = int(round(analog_rate / point_rate)) if point_rate > 0 and n_analogs else 0
-    n_expected = check_complete(
-        path,
-        header_bytes,
-        n_frames_expected_params=n_expected,
-        float_data=(point_scale is not None and point_scale < 0),
-        data_start=int(data_start),
-        n_points=n_points,
-        n_analog_per_frame=per_frame * n_analogs,
-    )
+def _check_frames(path: Path, layout, c3d) -> None:
+    """ezc3d read every frame the checked layout promises."""
+    n_points = layout.n_points
+    per_frame = layout.analog_per_frame
     n_read = c3d["data"]["points"].shape[2] if n_points else (
-        c3d["data"]["analogs"].shape[2] // per_frame if per_frame else n_expected
+        c3d["data"]["analogs"].shape[2] // per_frame if per_frame else layout.n_frames
     )
-    if n_read < n_expected:
+    if n_read < layout.n_frames:
         raise InputFileError(
-            path, f"is truncated: its header promises {n_expected} frames, ezc3d read {n_read}"
+            path, f"is truncated: its header promises {layout.n_frames} frames, ezc3d read {n_read}"
         )
 
 
@@ -303,18 +283,24 @@ def _read_markers(path: Path, c3d, params: dict, rate: float, first_frame: int):
         return None, info
 
     xyz = points[:3][:, keep, :].transpose(2, 1, 0) * conv[0]  # (n_frames, n_markers, 3)
-    if np.isinf(xyz).any():
-        bad = int(np.flatnonzero(np.isinf(xyz).any(axis=(0, 2)))[0])
-        raise InputFileError(path, f"point {labels[keep[bad]]!r} holds infinite coordinates (corrupt data section)")
     residuals = c3d["data"]["meta_points"].get("residuals") if "meta_points" in c3d["data"] else None
     invalid = np.all(xyz == 0.0, axis=2)
     if residuals is not None:
         res = np.asarray(residuals, dtype=float)[0][keep, :].T
         invalid |= res < 0
+    stored_nan = np.isnan(xyz).any(axis=2) & ~invalid
+    if stored_nan.any():  # not the C3D gap convention, but unambiguous: read as a gap (reported)
+        names = [labels[keep[j]] for j in np.flatnonzero(stored_nan.any(axis=0))]
+        warnings.warn(f"{path}: {int(stored_nan.sum())} marker sample(s) stored as NaN read as gaps "
+                      f"(markers {names[:8]})", DataQualityWarning, stacklevel=3)
+        invalid |= stored_nan
     xyz = np.where(invalid[:, :, None], np.nan, xyz)
     marker_labels = _unique_labels([labels[i] for i in keep], "P", "POINT", path)
     time = (first_frame + np.arange(xyz.shape[0])) / rate
-    return TimeSeries(time, xyz, marker_labels, "m", frame="lab", name="markers"), info
+    check_time_grid(time, path, label="POINT frame time")
+    check_values(xyz, marker_labels, ["m"] * len(marker_labels), path, time=time, what="point")
+    return TimeSeries(time, xyz, marker_labels, "m", frame="lab", name="markers",
+                      missing=MISSING_MARKER), info
 
 
 @dataclass(frozen=True)
@@ -342,11 +328,6 @@ def _read_analog_channels(path: Path, c3d, params: dict, start_time: float) -> _
     if not rate > 0:
         raise InputFileError(path, f"ANALOG:RATE must be > 0 Hz, found {rate}")
     stored = raw[0].T  # ezc3d applies (stored - OFFSET) * SCALE * GEN_SCALE
-    if np.isinf(stored).any():
-        bad = int(np.flatnonzero(np.isinf(stored).any(axis=0))[0])
-        raise InputFileError(
-            path, f"analog channel {bad + 1} holds infinite samples (corrupt data section)"
-        )
     labels = _strings(params, "ANALOG", "LABELS")[:n_channels]
     labels = _unique_labels(labels + [""] * (n_channels - len(labels)), "A", "ANALOG", path)
     units = _strings(params, "ANALOG", "UNITS")[:n_channels]
@@ -369,7 +350,10 @@ def _read_analog_channels(path: Path, c3d, params: dict, start_time: float) -> _
             stacklevel=3,
         )
     time = start_time + np.arange(stored.shape[0]) / rate
-    analogs = TimeSeries(time, stored * factors[None, :], labels, si_units, name="analogs")
+    check_time_grid(time, path, label="analog sample time")
+    values = stored * factors[None, :]
+    check_values(values, labels, si_units, path, time=time, allow_nan=False, what="analog channel")
+    analogs = TimeSeries(time, values, labels, si_units, name="analogs")
     return _AnalogTable(stored=stored, units=units, analogs=analogs, rate=rate)
 
 
@@ -386,8 +370,8 @@ def _plate_parameters(path: Path, params: dict, n_plates: int) -> _PlateParamete
     fp = "FORCE_PLATFORM"
     types = _numbers(params, fp, "TYPE")
     types = types.ravel().astype(int) if types is not None else np.zeros(0, dtype=int)
-    if types.size < n_plates:
-        raise InputFileError(path, f"{fp}:TYPE has {types.size} entries for USED = {n_plates} plates")
+    if types.size != n_plates:
+        raise InputFileError(path, f"{fp}:TYPE describes {types.size} plate(s) but {fp}:USED is {n_plates}")
     for k in range(n_plates):
         if types[k] not in SUPPORTED_TYPES:
             raise InputFileError(
@@ -405,15 +389,23 @@ def _plate_parameters(path: Path, params: dict, n_plates: int) -> _PlateParamete
     channels = _numbers(params, fp, "CHANNEL")
     if channels is None:
         raise InputFileError(path, f"{fp}:CHANNEL is missing")
+    cal = _numbers(params, fp, "CAL_MATRIX")
+    for name, arr in (("CORNERS", corners), ("ORIGIN", origins), ("CHANNEL", channels), ("CAL_MATRIX", cal)):
+        if arr is not None and not np.all(np.isfinite(arr)):
+            raise InputFileError(path, f"{fp}:{name} holds a non-finite value")
+        if name in ("CORNERS", "ORIGIN") and np.abs(arr).max(initial=0.0) > 1e7:
+            raise InputFileError(path, f"{fp}:{name} holds {np.abs(arr).max():.6g}, beyond +-1e7 POINT units")
     channels = channels.astype(int)
     channels = channels[:, None] if channels.ndim == 1 else channels
-    return _PlateParameters(types, corners, origins, channels, _numbers(params, fp, "CAL_MATRIX"))
+    return _PlateParameters(types, corners, origins, channels, cal)
 
 
 def _read_force_plates(path: Path, params: dict, table: _AnalogTable | None, length_factor: float,
                        cop_threshold: float) -> list[tuple[ForcePlate, list[str]]]:
     """One (ForcePlate, its analog channel labels) per FORCE_PLATFORM entry."""
     used = _first_number(params, "FORCE_PLATFORM", "USED")
+    if used is not None and not (np.isfinite(used) and used >= 0 and used == int(used) and used <= 64):
+        raise InputFileError(path, f"FORCE_PLATFORM:USED is {used:g}; expected a number of plates from 0 to 64")
     n_plates = int(used) if used else 0
     if n_plates == 0:
         return []
@@ -572,6 +564,9 @@ def _read_events(path: Path, params: dict) -> Events:
         seconds = 60.0 * times[0] + times[1]  # C3D stores (minutes, seconds)
     else:
         seconds = times.ravel()
+    if not np.all(np.isfinite(seconds[:n])) or np.abs(seconds[:n]).max(initial=0.0) > MAX_ABS_TIME:
+        k = int(np.flatnonzero(~np.isfinite(seconds[:n]) | (np.abs(seconds[:n]) > MAX_ABS_TIME))[0])
+        raise InputFileError(path, f"EVENT:TIMES entry {k + 1} is {float(seconds[k])!r} s")
     labels = _strings(params, "EVENT", "LABELS")
     contexts = _strings(params, "EVENT", "CONTEXTS")
     if seconds.size < n or len(labels) < n:
@@ -582,13 +577,15 @@ def _read_events(path: Path, params: dict) -> Events:
     return Events(seconds[:n], labels[:n], [c or "General" for c in contexts], ("c3d",) * n)
 
 
-def _read_subject(params: dict) -> Subject:
+def _read_subject(path: Path, params: dict) -> Subject:
     names = _strings(params, "SUBJECTS", "NAMES")
     name = names[0] if names else ""
     mass = None
     for group, pname in _MASS_PARAMETERS:
         value = _first_number(params, group, pname)
         if value is not None and value > 0:
+            if not (np.isfinite(value) and value <= 1000.0):
+                raise InputFileError(path, f"{group}:{pname} gives a body mass of {value:g} kg")
             mass = value
             break
     return Subject(name=name, mass=mass)

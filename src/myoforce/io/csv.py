@@ -20,7 +20,8 @@ import numpy as np
 from ..data.timeseries import TimeSeries
 from ..errors import DataQualityWarning, InputFileError
 from .atomic import atomic_write
-from ._text import check_time, flatten_columns, format_float, read_text_lines, si_scale, to_float
+from ._text import (check_cells, check_output_values, check_text_field, check_time, flatten_columns, format_float,
+                    read_text_lines, si_scale, to_float)
 
 __all__ = ["read_analog_csv", "write_csv"]
 
@@ -139,6 +140,7 @@ def read_analog_csv(path, *, time_column: str = "time",
     factors = np.ones(len(channels))
     unknown = []
     for j, u in enumerate(chan_units):
+        check_text_field(str(u), path, f"unit of column {channels[j]!r}")
         conv = si_scale(u)
         if conv is None:
             unknown.append(f"{channels[j]} ({u})")
@@ -168,9 +170,12 @@ def read_analog_csv(path, *, time_column: str = "time",
     if not len(rows):
         raise InputFileError(path, "no data rows")
     time = data[:, t_idx] * time_scale
-    check_time(time, path, [r[0] for r in rows])
+    line_of = [r[0] for r in rows]
+    check_time(time, path, line_of)
     values = np.delete(data, t_idx, axis=1) * factors
-    return TimeSeries(time, values, tuple(channels), tuple(si_units), frame="lab", name=path.name)
+    check_cells(values, channels, si_units, path, line_of)
+    return TimeSeries(time, values, tuple(channels), tuple(si_units), frame="lab", name=path.name,
+                      missing="blank or NaN field in the file")
 
 
 def write_csv(path, ts: TimeSeries) -> None:
@@ -190,6 +195,8 @@ def write_csv(path, ts: TimeSeries) -> None:
         If ``ts`` is not a TimeSeries.
     ValueError
         If a label or unit holds a comma, quote or line break.
+    OutputError
+        NaN in ``ts`` while ``ts.missing`` is empty (nothing is written).
     """
     if not isinstance(ts, TimeSeries):
         raise TypeError(f"ts must be a TimeSeries, got {type(ts).__name__}")
@@ -197,6 +204,7 @@ def write_csv(path, ts: TimeSeries) -> None:
     for text in labels + units:
         if any(c in text for c in ',"\r\n'):
             raise ValueError(f"label or unit {text!r} holds a comma, quote or line break")
+    check_output_values(path, ts, labels, values)
     with atomic_write(path) as fh:
         fh.write(",".join(["time"] + labels) + "\n")
         fh.write(",".join(["s"] + units) + "\n")

@@ -26,9 +26,13 @@ import numpy as np
 from ..data.timeseries import TimeSeries
 from ..errors import ChannelError, DataQualityWarning, InputFileError
 from .atomic import atomic_write
-from ._text import check_label, check_time, flatten_columns, format_float, read_text_lines, si_scale, to_float
+from ._text import check_cells, check_label, check_output_values, check_text_field, check_time, flatten_columns, format_float, read_text_lines, si_scale, to_float
 
-__all__ = ["read_sto", "read_sto_header", "write_sto", "infer_sto_units"]
+__all__ = ["read_sto", "read_sto_header", "write_sto", "infer_sto_units", "MISSING_POINT"]
+
+#: what NaN means in a point column (``*_px``, ``*_py``, ``*_pz``) of a file without a nan= line
+MISSING_POINT = "point undefined (nothing loads the plate)"
+_POINT_COLUMN = re.compile(r"_p[xyz]$")
 
 _OLD_KEYS = {"name", "datacolumns", "datarows", "range", "otherdata", "wrap", "enforce_loops",
              "enforce_constraints", "calc_derivatives"}
@@ -234,6 +238,7 @@ def _parse_units_line(header: dict, labels: list[str], path) -> list[str] | None
     text = header.get("units")
     if text is None:
         return None
+    check_text_field(text, path, "header units")
     units = [u.strip() for u in text.split("\t")] if "\t" in text else text.split()
     if len(units) != len(labels):
         warnings.warn(
@@ -248,7 +253,8 @@ def _parse_units_line(header: dict, labels: list[str], path) -> list[str] | None
 
 def read_sto(path, *, rotational: Collection[str] | None = None,
              in_degrees: bool | None = None,
-             duplicate_times: Literal["error", "drop"] = "error") -> TimeSeries:
+             duplicate_times: Literal["error", "drop"] = "error",
+             allow_nan: bool = False) -> TimeSeries:
     """Read an OpenSim ``.sto``/``.mot`` file (both header styles) into SI units.
 
     Parameters
@@ -271,6 +277,12 @@ def read_sto(path, *, rotational: Collection[str] | None = None,
         others (OpenSim's RRA writes its last time twice), with a ``DataQualityWarning`` that
         gives the largest difference between dropped and kept values. Decreasing times are
         always an error.
+    allow_nan : bool, default False
+        Read NaN in any column. By default NaN is read only where its meaning is known: in a file
+        whose header declares it (a ``nan=`` line, written by :func:`write_sto`) and in
+        centre-of-pressure / point columns (``*_px``, ``*_py``, ``*_pz``: undefined while nothing
+        loads the plate); NaN anywhere else (a coordinate, a moment, a force) is an error naming
+        the file, line and column.
 
     Returns
     -------
@@ -363,9 +375,6 @@ def read_sto(path, *, rotational: Collection[str] | None = None,
             line_of_row = [ln for ln, r in zip(line_of_row, repeat) if not r]
     time = data[:, 0]
     check_time(time, path, line_of_row)
-    if np.isinf(data[:, 1:]).any():
-        r, c = np.argwhere(np.isinf(data[:, 1:]))[0]
-        raise InputFileError(path, f"line {line_of_row[r]}, column {columns[c]!r}: infinite value")
     _check_counts(header, len(rows), n_cols, path)  # rows as written, before any drop
 
     # degrees?
@@ -451,8 +460,29 @@ def read_sto(path, *, rotational: Collection[str] | None = None,
             stacklevel=2,
         )
     values = data[:, 1:] * factors
+    check_cells(values, columns, units, path, line_of_row)
+    missing = _declared_missing(header, path)
+    nan_cols = np.isnan(values).any(axis=0) if values.size else np.zeros(len(columns), dtype=bool)
+    if nan_cols.any() and not missing:
+        undeclared = [j for j in np.flatnonzero(nan_cols) if not _POINT_COLUMN.search(columns[j].lower())]
+        if undeclared and not allow_nan:
+            j = int(undeclared[0])
+            k = int(np.flatnonzero(np.isnan(values[:, j]))[0])
+            raise InputFileError(
+                path, f"line {line_of_row[k]}, column {columns[j]!r}: NaN; a missing value is read only where "
+                "the file says what it means (a nan= header line) or in a point column (*_px, *_py, *_pz)"
+            )
+        missing = "missing sample" if undeclared else MISSING_POINT
     return TimeSeries(time, values, tuple(columns), tuple(units), frame="opensim",
-                      name=path.name)
+                      name=path.name, missing=missing)
+
+
+def _declared_missing(header: dict, path) -> str:
+    """What NaN means in the file: its ``nan=`` header line (written by :func:`write_sto`)."""
+    text = header.get("nan", "")
+    if any(ord(c) < 32 for c in text):
+        raise InputFileError(path, f"header nan={text!r} holds a control character")
+    return text
 
 
 def _check_counts(header: dict, n_rows: int, n_cols: int, path) -> None:
@@ -460,17 +490,24 @@ def _check_counts(header: dict, n_rows: int, n_cols: int, path) -> None:
                               ("nColumns", n_cols, "columns"),
                               ("datacolumns", n_cols, "columns")):
         if key in header:
-            try:
-                declared = int(float(header[key]))
-            except ValueError:
-                raise InputFileError(
-                    path, f"header {key}={header[key]!r} is not a number") from None
+            declared = _count(header[key], key, path)
             if declared != actual:
                 warnings.warn(
                     f"{path}: header {key}={declared} but the file has {actual} {what}",
                     DataQualityWarning,
                     stacklevel=3,
                 )
+
+
+def _count(text: str, key: str, path) -> int:
+    """A header count (``nRows=300``; ``300.0`` accepted): a whole number >= 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise InputFileError(path, f"header {key}={text!r} is not a number") from None
+    if not (math.isfinite(value) and value >= 0 and value == int(value) and value < 1e12):
+        raise InputFileError(path, f"header {key}={text!r}: expected a whole number >= 0")
+    return int(value)
 
 
 # --------------------------------------------------------------------------- write
@@ -503,6 +540,9 @@ def write_sto(path, ts: TimeSeries, *, in_degrees: bool = False,
         tabs).
     ChannelError
         If ``rotational`` names a channel that is not in ``ts``.
+    OutputError
+        ``ts`` holds an infinite value, or NaN while ``ts.missing`` (what NaN means) is empty:
+        nothing is written (docs/robustness.md, "Outputs").
 
     Notes
     -----
@@ -515,6 +555,7 @@ def write_sto(path, ts: TimeSeries, *, in_degrees: bool = False,
         nColumns=<1 + columns>
         inDegrees=yes|no
         units=s<TAB><unit of column 1><TAB>...
+        nan=<ts.missing>                      (only when a value is NaN)
         endheader
 
     ``version=3`` is what OpenSim 4's own ``STOFileAdapter`` writes; with it, OpenSim 4.6's
@@ -566,6 +607,7 @@ def write_sto(path, ts: TimeSeries, *, in_degrees: bool = False,
     out = values * factors
     name = ts.name or path.stem
     check_label(name, "table name")
+    has_any_nan = check_output_values(path, ts, labels, out)
     with atomic_write(path) as fh:
         fh.write(f"{name}\n")
         fh.write("version=3\n")
@@ -574,6 +616,8 @@ def write_sto(path, ts: TimeSeries, *, in_degrees: bool = False,
         fh.write(f"nColumns={len(labels) + 1}\n")
         fh.write(f"inDegrees={'yes' if in_degrees else 'no'}\n")
         fh.write("units=" + "\t".join(["s"] + units) + "\n")
+        if has_any_nan:
+            fh.write(f"nan={ts.missing}\n")
         fh.write("endheader\n")
         fh.write("\t".join(["time"] + labels) + "\n")
         has_nan = np.isnan(out).any(axis=1) if out.size else np.zeros(ts.n_frames, dtype=bool)

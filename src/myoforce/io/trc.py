@@ -15,17 +15,23 @@ A blank coordinate is a missing (occluded) marker sample and reads as NaN.
 
 from __future__ import annotations
 
+import math
 import warnings
 from pathlib import Path
 
 import numpy as np
 
 from ..data.timeseries import TimeSeries
+from ..data.limits import check_rate
 from ..errors import DataQualityWarning, InputFileError
 from .atomic import atomic_write
-from ._text import check_label, check_time, format_float, read_text_lines, to_float
+from ._text import (check_cells, check_label, check_text_field, check_time, format_float,
+                    read_text_lines, to_float)
 
-__all__ = ["read_trc", "read_trc_header", "write_trc"]
+__all__ = ["read_trc", "read_trc_header", "write_trc", "MISSING_MARKER"]
+
+#: what NaN means in marker trajectories read from a TRC file
+MISSING_MARKER = "marker not visible in that frame"
 
 _LENGTH_UNITS = {"mm": 1e-3, "cm": 1e-2, "m": 1.0}
 _HEADER_KEYS = ("DataRate", "CameraRate", "NumFrames", "NumMarkers", "Units", "OrigDataRate",
@@ -52,6 +58,10 @@ def _split_header(lines: list[str], path) -> tuple[dict[str, str], list[str]]:
         if key not in header:
             raise InputFileError(path, f"line 2: TRC header key {key!r} is missing (found "
                                        f"{', '.join(keys)})")
+    check_rate(header["DataRate"], path, "line 3: header DataRate")
+    for key in ("NumFrames", "NumMarkers"):
+        _count(header[key], key, path)
+    check_text_field(header["Units"], path, "line 3: header Units")
     names = [x.strip() for x in lines[3].split("\t")]
     if len(names) < 2 or names[0] != "Frame#" or names[1].lower() != "time":
         raise InputFileError(path, "line 4: expected 'Frame#<tab>Time<tab><marker names>', "
@@ -112,14 +122,8 @@ def read_trc(path) -> TimeSeries:
     path = Path(path)
     lines = read_text_lines(path)
     header, markers = _split_header(lines, path)
-    try:
-        n_markers = int(header["NumMarkers"])
-        n_frames_header = int(float(header["NumFrames"]))
-    except ValueError:
-        raise InputFileError(
-            path, f"line 3: NumMarkers/NumFrames must be integers, found "
-            f"{header['NumMarkers']!r}/{header['NumFrames']!r}"
-        ) from None
+    n_markers = _count(header["NumMarkers"], "NumMarkers", path)
+    n_frames_header = _count(header["NumFrames"], "NumFrames", path)
     if n_markers != len(markers):
         raise InputFileError(
             path, f"header NumMarkers={n_markers} but line 4 names {len(markers)} markers"
@@ -171,9 +175,22 @@ def read_trc(path) -> TimeSeries:
     if not rows:
         raise InputFileError(path, "no data rows")
     time = np.asarray(times)
-    check_time(time, path, line_of_row, label="Time", finite=False)
+    check_time(time, path, line_of_row, label="Time")
     values = np.asarray(rows, dtype=float).reshape(len(rows), n_markers, 3) * scale
-    return TimeSeries(time, values, tuple(markers), "m", frame="opensim", name=path.name)
+    check_cells(values, markers, ["m"] * n_markers, path, line_of_row)
+    return TimeSeries(time, values, tuple(markers), "m", frame="opensim", name=path.name,
+                      missing=MISSING_MARKER)
+
+
+def _count(text: str, key: str, path) -> int:
+    """A whole-number header field (``NumFrames``; ``300.0`` accepted)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise InputFileError(path, f"line 3: header {key}={text!r}; expected a whole number") from None
+    if not (math.isfinite(value) and value >= 0 and value == int(value) and value < 1e9):
+        raise InputFileError(path, f"line 3: header {key}={text!r}; expected a whole number >= 0")
+    return int(value)
 
 
 def write_trc(path, markers: TimeSeries, *, units: str = "mm") -> None:

@@ -37,12 +37,12 @@ import numpy as np
 
 from ..backends import import_opensim
 from ..data.timeseries import TimeSeries
-from ..errors import DataQualityWarning, InputFileError, ModelError, PlateAssignmentError
+from ..errors import DataQualityWarning, InputDataError, InputFileError, ModelError, PlateAssignmentError
 from ..io.atomic import atomic_write
 from ..io.sto import write_sto
 from ..signal.filters import lowpass as lowpass_filter
 from .ik import _uniform_step
-from .osim import OsimModel, quiet_opensim, _rotation_matrix
+from .osim import OsimModel, check_opensim_xml, quiet_opensim, _rotation_matrix
 
 __all__ = [
     "PlateLoad",
@@ -64,6 +64,7 @@ __all__ = [
     "grf_filter_record",
     "PreparedLoads",
     "prepare_external_loads",
+    "check_grf_table",
 ]
 
 
@@ -124,10 +125,34 @@ class LoadAssignment:
 
 # ----------------------------------------------------------------------------- inputs
 def read_storage(path) -> TimeSeries:
-    """Read a ``.mot``/``.sto`` file into SI units (:func:`myoforce.io.sto.read_sto`)."""
+    """Read a GRF ``.mot``/``.sto`` file into SI units (:func:`myoforce.io.sto.read_sto`).
+
+    Raises
+    ------
+    InputFileError
+        Besides the reader's checks: a NaN in a force (N) or torque (N*m) column
+        (:func:`check_grf_table`). NaN in a point (COP) column is allowed: it is undefined
+        where the foot is off the plate.
+    """
     from ..io.sto import read_sto
 
-    return read_sto(path)
+    ts = read_sto(path)
+    check_grf_table(ts, path)
+    return ts
+
+
+def check_grf_table(ts: TimeSeries, source, *, from_file: bool = True) -> None:
+    """Raise unless every force (N) and torque (N*m) sample of a GRF table is a number: a force
+    cannot be interpolated across a gap the way a centre of pressure is (docs/robustness.md).
+
+    ``source`` names the file (InputFileError) or, with ``from_file=False``, the series
+    (InputDataError)."""
+    from ..data.limits import check_values
+
+    cols = [j for j, u in enumerate(ts.units) if u in ("N", "N*m")]
+    if cols:
+        check_values(np.asarray(ts.values)[:, cols], [ts.labels[j] for j in cols], [ts.units[j] for j in cols],
+                     source, time=ts.time, allow_nan=False, from_file=from_file)
 
 
 def plates_from_mot(grf, *, threshold: float = 20.0) -> list[PlateLoad]:
@@ -144,7 +169,11 @@ def plates_from_mot(grf, *, threshold: float = 20.0) -> list[PlateLoad]:
     grf : TimeSeries or path
         From :func:`read_storage`.
     """
-    ts = grf if isinstance(grf, TimeSeries) else read_storage(grf)
+    if isinstance(grf, TimeSeries):
+        ts = grf
+        check_grf_table(ts, ts.name or "GRF TimeSeries", from_file=False)
+    else:
+        ts = read_storage(grf)
     prefixes = []
     for lab in ts.labels:
         m = re.match(r"^(.*)force_v([xyz])$", lab)
@@ -502,10 +531,10 @@ def write_external_loads(folder, time: np.ndarray, loads: Mapping[tuple[str, str
 
 def external_loads_bodies(xml_path) -> list[tuple[str, str, str]]:
     """(name, applied_to_body, force_identifier) of each ExternalForce of an ExternalLoads XML."""
-    p = Path(xml_path)
+    p = check_opensim_xml(xml_path, "ExternalLoads XML")
     try:
         root = ET.parse(p).getroot()
-    except (ET.ParseError, OSError) as exc:
+    except (ET.ParseError, OSError) as exc:  # pragma: no cover - checked just above
         raise InputFileError(p, f"cannot read ExternalLoads XML: {exc}") from None
     out = []
     for ef in root.iter("ExternalForce"):
@@ -529,7 +558,7 @@ def check_external_loads_bodies(xml, model: OsimModel) -> list[tuple[str, str, s
     bodies = set(model.body_names)
     bad = [(n, b) for n, b, _ in forces if b not in bodies]
     if bad:
-        raise ModelError(f"{xml}: ExternalForce(s) applied to bodies that model {model.name!r} lacks: {bad}")
+        raise ModelError(f"{xml}: ExternalForce(s) applied to bodies that model {model.label!r} lacks: {bad}")
     return forces
 
 
@@ -605,9 +634,10 @@ class PreparedLoads:
 
 
 def _xml_datafile(xml: Path) -> Path:
+    xml = check_opensim_xml(xml, "ExternalLoads XML")
     try:
         root = ET.parse(xml).getroot()
-    except (ET.ParseError, OSError) as exc:
+    except (ET.ParseError, OSError) as exc:  # pragma: no cover - checked just above
         raise InputFileError(xml, f"cannot read ExternalLoads XML: {exc}") from None
     text = (root.findtext(".//ExternalLoads/datafile") or "").strip()
     if not text:
@@ -618,14 +648,38 @@ def _xml_datafile(xml: Path) -> Path:
 
 def _grf_table(grf) -> tuple[TimeSeries, str]:
     if isinstance(grf, TimeSeries):
-        return grf, grf.name or "GRF TimeSeries"
+        return grf, _checked_table(grf)
     if not isinstance(grf, (str, Path)):
         raise TypeError(f"the GRF of an ExternalLoads XML must be a GRF table (.mot/.sto path or TimeSeries), "
                         f"got {type(grf).__name__}")
     p = Path(grf)
-    if not p.is_file():
+    if not p.exists() and not p.is_symlink():  # other kinds of file: the reader's guard names them
         raise InputFileError(p, "GRF file not found")
     return read_storage(p), str(p)
+
+
+def _checked_table(ts: TimeSeries) -> str:
+    """The name of an in-memory GRF table after the checks a GRF file gets from :func:`read_storage`
+    (time grid, no NaN force or torque; InputDataError naming the series)."""
+    from ..data.limits import check_time_grid
+
+    name = ts.name or "GRF TimeSeries"
+    check_time_grid(ts.time, name, from_file=False)
+    check_grf_table(ts, name, from_file=False)
+    return name
+
+
+def _grf_step(time: np.ndarray, name: str, cutoff: float) -> float:
+    """The sampling step of GRF data that are low-pass filtered at ``cutoff`` Hz; InputDataError
+    naming ``name`` unless uniformly sampled with the cutoff below the Nyquist frequency."""
+    try:
+        dt = _uniform_step(time)
+    except ValueError as exc:
+        raise InputDataError(f"GRF {name!r}: {exc}") from None
+    if not 0 < float(cutoff) < 0.5 / dt:
+        raise InputDataError(f"GRF {name!r} is sampled at {1 / dt:.6g} Hz: the lowpass cut-off {cutoff} Hz "
+                             f"must be below its Nyquist frequency {0.5 / dt:.6g} Hz")
+    return dt
 
 
 def read_grf_source(source, *, lab_to_opensim="auto", parameter: str = "grf"):
@@ -657,10 +711,10 @@ def read_grf_source(source, *, lab_to_opensim="auto", parameter: str = "grf"):
     if isinstance(source, (list, tuple)) and source and all(isinstance(p, PlateLoad) for p in source):
         return "plates", list(source), "PlateLoad list"
     if isinstance(source, TimeSeries):
-        return "table", source, source.name or "GRF TimeSeries"
+        return "table", source, _checked_table(source)
     if isinstance(source, (str, Path)):
         p = Path(source)
-        if not p.is_file():
+        if not p.exists() and not p.is_symlink():  # other kinds of file: the reader's guard names them
             raise InputFileError(p, "GRF file not found")
         suffix = p.suffix.lower()
         if suffix == ".c3d":
@@ -678,7 +732,7 @@ def read_grf_source(source, *, lab_to_opensim="auto", parameter: str = "grf"):
 def _no_contact_message(m: OsimModel, assignments, feet) -> str:
     """Why no plate contact reached a foot, and what to do about it."""
     far = [a for a in assignments if a.body is None and a.source == "auto" and np.isfinite(a.distance)]
-    parts = [f"no ground reaction is applied to model {m.name!r} (no contact assigned to a foot"
+    parts = [f"no ground reaction is applied to model {m.label!r} (no contact assigned to a foot"
              f"{'' if feet is None else f' of feet={dict(feet)}'})"]
     if far:
         parts.append("contacts whose centre of pressure is too far (median, limit 0.15 m) from every foot: "
@@ -756,14 +810,15 @@ def prepare_external_loads(model: OsimModel, coordinates: TimeSeries, external_l
         return PreparedLoads(None, None, None, {"mode": "none"})
     if isinstance(external_loads, (str, Path)) and Path(external_loads).suffix.lower() == ".xml":
         xml = Path(external_loads)
-        if not xml.is_file():
+        if not xml.exists() and not xml.is_symlink():  # other kinds of file: check_opensim_xml names them
             raise InputFileError(xml, "ExternalLoads XML not found")
         forces = check_external_loads_bodies(xml, model)
         table, name = _grf_table(grf if grf is not None else _xml_datafile(xml))
         name = source_name or name
         values = fill_grf_gaps(np.array(table.values, dtype=float), table.labels, name)
         if lowpass is not None:
-            values = lowpass_grf_table(values, table.labels, _uniform_step(table.time), lowpass, filter_order)
+            values = lowpass_grf_table(values, table.labels, _grf_step(table.time, name, lowpass), lowpass,
+                                       filter_order)
         mot = folder / "grf.mot"
         write_sto(mot, table.with_values(values))  # SI, as read; OpenSim's Storage reads it
         record = {"mode": "xml", "external_loads_xml": str(xml), "grf": name,
@@ -778,7 +833,7 @@ def prepare_external_loads(model: OsimModel, coordinates: TimeSeries, external_l
         assignments = assign_plates(model, coordinates, plates, feet=feet, threshold=threshold,
                                     assignment=assignment)
         if lowpass is not None:
-            plates = lowpass_plates(plates, _uniform_step(plates[0].time), lowpass, filter_order)
+            plates = lowpass_plates(plates, _grf_step(plates[0].time, name, lowpass), lowpass, filter_order)
         time, loads = applied_loads(plates, assignments, threshold)
         if not loads:
             raise ModelError(_no_contact_message(model, assignments, feet))

@@ -33,6 +33,7 @@ import numpy as np
 
 from ..backends import import_opensim
 from ..data import Kinematics, MusculotendonGeometry, TimeSeries
+from ..data.limits import check_kinematics
 from ..errors import ChannelError, DataQualityWarning, InputFileError
 from ._geometry_topology import ModelTopology, analyze_model
 from .muscle_parameters import _model_digest, _opensim_model_of, load_model_copy, model_muscles
@@ -151,6 +152,7 @@ def musculotendon_geometry(
     flag_window = float(flag_window)
     if not np.isfinite(flag_window) or flag_window < 0:
         raise ValueError(f"flag_window must be a finite number >= 0 (rad), got {flag_window}")
+    check_kinematics(kinematics)
 
     digest = _digest(model)
     key = _cache_key(digest, kinematics, muscles, coordinates, missing_coordinates, flag_window)
@@ -309,6 +311,7 @@ def geometry_of_loaded_model(m, state, kinematics: Kinematics, *, label: str = "
     """
     if not isinstance(kinematics, Kinematics):
         raise TypeError(f"kinematics must be a myoforce.data.Kinematics, got {type(kinematics).__name__}")
+    check_kinematics(kinematics)
     return _compute_loaded(m, state, label, kinematics, None, coordinates, "error", float(flag_window))
 
 

@@ -28,8 +28,9 @@ import numpy as np
 from ..backends import import_opensim
 from ..data.kinematics import JointMoments, Kinematics
 from ..data.timeseries import TimeSeries
+from ..data.limits import check_kinematics
 from ..data.trial import ProvenanceStep
-from ..errors import DataQualityWarning, InputFileError, ModelError
+from ..errors import DataQualityWarning, InputDataError, InputFileError, ModelError
 from .external_loads import prepare_external_loads, read_grf_source
 from .ik import check_coordinate_ranges, differentiate_coordinates
 from .osim import OsimModel, floating_base_coordinates, quiet_opensim, as_model
@@ -78,7 +79,7 @@ def read_kinematics(path, model: OsimModel, *, lowpass: float | None = None,
     names = [c.name for c in model.coordinates]
     missing = [c.name for c in model.coordinates if c.name not in labels and not c.locked and not c.constrained]
     if missing and missing_coordinates != "default":
-        raise InputFileError(p, f"coordinates of model {model.name!r} missing from the file: {missing} "
+        raise InputFileError(p, f"coordinates of model {model.label!r} missing from the file: {missing} "
                                 "(missing_coordinates='default' holds them at their default values)")
     use = [n for n in names if n in labels]
     ts = ts.select(use)
@@ -86,7 +87,10 @@ def read_kinematics(path, model: OsimModel, *, lowpass: float | None = None,
     ts = _with_defaults(TimeSeries(ts.time, ts.values, use, units, frame="opensim", name=p.name), model,
                         str(p))
     step = ProvenanceStep("read_kinematics", {"file": str(p)})
-    return differentiate_coordinates(ts, lowpass=lowpass, provenance=(step,))
+    try:
+        return differentiate_coordinates(ts, lowpass=lowpass, provenance=(step,))
+    except ValueError as exc:  # not uniformly sampled, a cut-off above Nyquist: a property of the file
+        raise InputFileError(p, str(exc)) from None
 
 
 def independent_generalized_forces(osim_model, moments: TimeSeries, coordinates: TimeSeries):
@@ -168,7 +172,7 @@ def _with_defaults(q: TimeSeries, model: OsimModel, where: str) -> TimeSeries:
     missing = [c for c in model.coordinates if c.name not in q.labels and not c.locked and not c.constrained]
     if not missing:
         return q
-    warnings.warn(f"{where}: coordinates of model {model.name!r} absent from the kinematics are held at their "
+    warnings.warn(f"{where}: coordinates of model {model.label!r} absent from the kinematics are held at their "
                   f"default values: {[c.name for c in missing]}", DataQualityWarning, stacklevel=4)
     names = [c.name for c in model.coordinates if c.name in q.labels or c in missing]
     cols = [q.channel(n) if n in q.labels else np.full(q.n_frames, model.coordinate(n).default_value) for n in names]
@@ -182,7 +186,7 @@ def _check_names(kin: Kinematics, model: OsimModel, missing_coordinates: str) ->
     if not missing:
         return kin
     if missing_coordinates != "default":
-        raise ValueError(f"kinematics lack coordinates of model {model.name!r}: {missing} "
+        raise ValueError(f"kinematics lack coordinates of model {model.label!r}: {missing} "
                          f"(they have {', '.join(kin.names[:12])}{', ...' if len(kin.names) > 12 else ''}); "
                          "missing_coordinates='default' holds them at their default values")
     q = _with_defaults(kin.coordinates, model, "kinematics")
@@ -303,15 +307,16 @@ def _check_spans(kin: Kinematics, t_grf: np.ndarray, grf_name: str) -> Kinematic
     """Kinematics trimmed to the GRF time span (warning), or an error when they do not overlap."""
     k0, k1 = float(kin.time[0]), float(kin.time[-1])
     g0, g1 = float(t_grf[0]), float(t_grf[-1])
+    kin_name = kin.coordinates.name or "kinematics"
     if k1 < g0 or k0 > g1:
-        raise ValueError(f"kinematics ({k0:.4g}-{k1:.4g} s) and GRF {grf_name!r} ({g0:.4g}-{g1:.4g} s) "
-                         "do not overlap in time")
+        raise InputDataError(f"kinematics {kin_name!r} ({k0:.4g}-{k1:.4g} s) and GRF {grf_name!r} "
+                             f"({g0:.4g}-{g1:.4g} s) do not overlap in time")
     tol = 0.5 * float(np.median(np.diff(t_grf))) if t_grf.size > 1 else 0.0
     if k0 < g0 - tol or k1 > g1 + tol:
         keep = (kin.time >= g0 - tol) & (kin.time <= g1 + tol)
         if keep.sum() < 2:
-            raise ValueError(f"kinematics ({k0:.4g}-{k1:.4g} s) and GRF {grf_name!r} ({g0:.4g}-{g1:.4g} s) "
-                             "overlap in fewer than 2 frames")
+            raise InputDataError(f"kinematics {kin_name!r} ({k0:.4g}-{k1:.4g} s) and GRF {grf_name!r} "
+                                 f"({g0:.4g}-{g1:.4g} s) overlap in fewer than 2 frames")
         warnings.warn(f"kinematics span {k0:.4g}-{k1:.4g} s but GRF {grf_name!r} only {g0:.4g}-{g1:.4g} s; "
                       f"inverse dynamics is computed over the overlap ({keep.sum()} of {kin.time.size} frames)",
                       DataQualityWarning, stacklevel=3)
@@ -398,6 +403,7 @@ def inverse_dynamics(model, kinematics, *, grf, external_loads_xml=None, lowpass
     osim = import_opensim()
     m = as_model(model)
     kin = _coerce_kinematics(kinematics, m, lowpass, missing_coordinates)
+    check_kinematics(kin)  # the entry check of the stage (docs/robustness.md)
     kin = enforce_coupled_coordinates(m, kin)
     check_coordinate_ranges(m, kin.coordinates)
     kind, data, grf_name = read_grf_source(grf, lab_to_opensim=lab_to_opensim)
@@ -418,6 +424,11 @@ def inverse_dynamics(model, kinematics, *, grf, external_loads_xml=None, lowpass
             assignment=assignment, feet=feet, lab_to_opensim=lab_to_opensim, source_name=grf_name)
         steps.append(ProvenanceStep("external_loads", loads.record))
         tau, labels = _solve(osim, m, kin, loads.xml, loads.mot, exclude_muscles)
+    if not np.all(np.isfinite(tau)):
+        k, j = (int(x) for x in np.argwhere(~np.isfinite(tau))[0])
+        raise InputDataError(f"inverse dynamics of kinematics {kin.coordinates.name or 'kinematics'!r} with GRF "
+                             f"{grf_name!r} on model {str(m.path or m.name)!r} gave {tau[k, j]!r} for {labels[j]} at "
+                             f"t = {float(kin.time[k]):.6g} s; check these inputs near that time")
 
     units = [m.coordinate(x).unit for x in labels]
     units = ["N" if u == "m" else "N*m" for u in units]
@@ -447,7 +458,7 @@ def _solve(osim, m: OsimModel, kin: Kinematics, xml: Path, mot: Path, exclude_mu
     names = list(kin.names)
     cols = {n: j for j, n in enumerate(names)}
     coords = [(cs.get(n), cols[n]) for n in names if cs.contains(n)]
-    mbt, nu = mobility_order(model, state, f"model {m.name!r}",
+    mbt, nu = mobility_order(model, state, f"model {m.label!r}",
                               "inverse dynamics needs one mobility per coordinate (no quaternion joints)")
     out_labels = [c.name for c in m.coordinates]
     q, qd, qdd = kin.coordinates.values, kin.speeds.values, kin.accelerations.values

@@ -23,8 +23,10 @@ from ..data.kinematics import Kinematics
 from ..data.timeseries import TimeSeries
 from ..data.trial import ProvenanceStep
 from ..errors import DataQualityWarning, InputFileError, ModelError
+from ..data.limits import check_series
 from ..signal.filters import lowpass as lowpass_filter
-from .osim import OsimModel, quiet_opensim, as_model, load_markers, markers_to_table
+from .osim import (OsimModel, as_model, check_opensim_xml, load_markers, markers_to_table, opensim_message,
+                   quiet_opensim)
 
 __all__ = ["IKTasks", "read_ik_tasks", "inverse_kinematics", "differentiate_coordinates", "check_coordinate_ranges"]
 
@@ -49,13 +51,18 @@ class IKTasks:
     source: str = "defaults"
 
 
-def _float(text: str | None, default: float, where: str) -> float:
+def _float(text: str | None, default: float, where: str, path=None) -> float:
     if text is None or not text.strip():
         return default
     try:
-        return float(text.strip())
+        value = float(text.strip())
     except ValueError:
-        raise ValueError(f"{where}: expected a number, found {text.strip()!r}") from None
+        value = None
+    if value is None or not np.isfinite(value):
+        if path is not None:
+            raise InputFileError(path, f"{where}: expected a finite number, found {text.strip()!r}")
+        raise ValueError(f"{where}: expected a finite number, found {text.strip()!r}")
+    return value
 
 
 def read_ik_tasks(path) -> IKTasks:
@@ -71,11 +78,12 @@ def read_ik_tasks(path) -> IKTasks:
         If the file is missing, not XML, or holds no IK task.
     """
     p = Path(path)
-    if not p.is_file():
+    if not p.exists() and not p.is_symlink():
         raise InputFileError(p, "IK tasks file not found")
+    check_opensim_xml(p, "IK tasks file")
     try:
         root = ET.parse(p).getroot()
-    except ET.ParseError as exc:
+    except ET.ParseError as exc:  # pragma: no cover - checked just above
         raise InputFileError(p, f"not valid XML: {exc}") from None
     markers: dict[str, float] = {}
     coords: dict[str, tuple[float | None, float]] = {}
@@ -85,9 +93,9 @@ def read_ik_tasks(path) -> IKTasks:
             continue
         found += 1
         name = el.get("name", "")
-        where = f"{p}: {el.tag} {name!r}"
+        where = f"{el.tag} {name!r}"
         apply = (el.findtext("apply") or "true").strip().lower() != "false"
-        weight = _float(el.findtext("weight"), 0.0, where)
+        weight = _float(el.findtext("weight"), 0.0, where, p)
         if not apply or weight <= 0:
             continue
         if el.tag == "IKMarkerTask":
@@ -97,7 +105,7 @@ def read_ik_tasks(path) -> IKTasks:
             if kind == "default_value":
                 coords[name] = (None, weight)
             elif kind == "manual_value":
-                coords[name] = (_float(el.findtext("value"), 0.0, where), weight)
+                coords[name] = (_float(el.findtext("value"), 0.0, where, p), weight)
             else:
                 raise InputFileError(p, f"{el.tag} {name!r}: value_type {kind!r} is not supported "
                                         "(use default_value or manual_value)")
@@ -142,7 +150,7 @@ def _select_markers(model: OsimModel, markers: TimeSeries, tasks: IKTasks | None
     need = min_markers if min_markers is not None else max(3, math.ceil((n_free - n_coord_tasks) / 3))
     if len(used) < need:
         raise ModelError(
-            f"only {len(used)} marker(s) of model {model.name!r} can be tracked in trial {markers.name!r} "
+            f"only {len(used)} marker(s) of model {model.label!r} can be tracked in trial {markers.name!r} "
             f"(need at least {need}: 3 equations per marker for {n_free} free coordinates); missing: "
             f"{missing}; trial markers: {sorted(trial_markers)[:20]}")
     ignored = sorted(trial_markers - set(used))
@@ -195,7 +203,7 @@ def _uniform_step(time: np.ndarray) -> float:
     grid = time[0] + dt * np.arange(time.size)
     if np.max(np.abs(time - grid)) > 0.25 * dt:
         raise ValueError(
-            f"coordinates are not uniformly sampled (max deviation {np.max(np.abs(time - grid)):.4g} s "
+            f"samples are not uniformly spaced in time (max deviation {np.max(np.abs(time - grid)):.4g} s "
             f"from a {dt:.4g} s grid); resample them first")
     return float(dt)
 
@@ -304,6 +312,7 @@ def inverse_kinematics(model, markers, *, tasks=None, lowpass: float | None = No
     ts, rot, record = load_markers(markers, lab_to_opensim)
     if record["source"] and record["source"] not in ("TimeSeries", "Trial"):
         ts = ts.with_values(ts.values, name=Path(record["source"]).name)  # messages name the file
+    check_series(ts, ts.name or record["source"] or "markers", allow_nan=True, what="marker")
     if time_range is not None:
         ts = ts.between(*time_range)
     task_set = _coerce_tasks(tasks)
@@ -356,7 +365,8 @@ def inverse_kinematics(model, markers, *, tasks=None, lowpass: float | None = No
                     solver.track(state)
             except RuntimeError as exc:
                 raise ModelError(f"OpenSim's IK failed at t = {t:.4g} s (frame {i} of {ts.name!r}, "
-                                 f"{visible[i]} visible tracked markers): {exc}") from None
+                                 f"{visible[i]} visible tracked markers, model {str(m.path or m.name)!r}): "
+                                 f"{opensim_message(exc)}") from None
             for j, c in enumerate(coords):
                 q[i, j] = c.getValue(state)
             solver.computeCurrentMarkerErrors(errs)

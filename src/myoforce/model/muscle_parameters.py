@@ -23,7 +23,7 @@ import numpy as np
 from ..backends import import_opensim
 from ..data import MuscleParameters
 from ..errors import ChannelError, ModelError
-from .osim import quiet_opensim, read_osim_file
+from .osim import opensim_message, quiet_opensim, read_osim_file
 
 __all__ = ["read_muscle_parameters", "write_muscle_parameters", "EXTRA_PARAMETERS"]
 
@@ -127,7 +127,7 @@ def load_model_copy(model, *, digest: bool = False):
         with quiet_opensim(osim):
             state = copy.initSystem()
     except Exception as exc:
-        raise ModelError(f"{label}: OpenSim cannot initialize the model: {exc}") from None
+        raise ModelError(f"{label}: OpenSim cannot initialize the model: {opensim_message(exc)}") from None
     return copy, state, label, digest
 
 
@@ -300,7 +300,7 @@ def write_muscle_parameters(model, params: MuscleParameters, out_path) -> Path:
         with quiet_opensim(osim):
             copy.initSystem()
     except Exception as exc:
-        raise ModelError(f"{label}: OpenSim cannot initialize the model: {exc}") from None
+        raise ModelError(f"{label}: OpenSim cannot initialize the model: {opensim_message(exc)}") from None
     by_name = {mu.getName(): mu for mu in model_muscles(copy)}
     missing = [n for n in params.names if n not in by_name]
     if missing:

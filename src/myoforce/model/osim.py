@@ -14,6 +14,7 @@ from __future__ import annotations
 import contextlib
 import math
 import os
+import re
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,6 +36,9 @@ __all__ = [
     "OsimModel",
     "load_model",
     "read_osim_file",
+    "check_opensim_xml",
+    "check_model_values",
+    "opensim_message",
     "as_model",
     "LAB_Z_UP_TO_OPENSIM",
     "markers_to_opensim",
@@ -217,6 +221,11 @@ class OsimModel:
         return self.opensim_model.getName()
 
     @property
+    def label(self) -> str:
+        """How messages name the model: its file when it has one, else its name."""
+        return str(self.path) if self.path is not None else self.name
+
+    @property
     def coordinate_names(self) -> tuple[str, ...]:
         return tuple(c.name for c in self.coordinates)
 
@@ -273,18 +282,86 @@ class OsimModel:
         )
 
 
+_OPENSIM_NOISE = (
+    re.compile(r"std::exception in '[^']*':\s*"),
+    re.compile(r"SimTK Exception thrown at \S+:\d+:\s*"),
+    re.compile(r"Thrown at \S+:\d+ in [^.]*\.\s*"),
+    re.compile(r"Thrown at \S+:\d+\s*"),
+    re.compile(r"In Object '[^']*' of type \w+\.?\s*"),
+    re.compile(r"Error detected by Simbody method [\w:~]+\(\):\s*"),
+    re.compile(r"\(Required condition '[^']*' was not met\.\)\s*"),
+)
+
+
 def _one_line(exc: BaseException) -> str:
-    """OpenSim/SimTK messages span several lines (file, line, function); keep the message."""
-    lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
-    useful = [ln for ln in lines if not ln.startswith(("In ", "Thrown at", "SimTK Exception thrown at"))]
-    return " ".join(useful or lines)[:400]
+    """OpenSim/SimTK messages span several lines (file, line, function, condition); keep the
+    message itself, on one line."""
+    text = " ".join(str(exc).split())
+    for pattern in _OPENSIM_NOISE:
+        text = pattern.sub("", text)
+    text = text.strip(" :") or " ".join(str(exc).split())
+    return text[:400]
+
+
+def opensim_message(exc: BaseException) -> str:
+    """The one-line gist of an OpenSim/SimTK exception (file, line and function lines dropped)."""
+    return _one_line(exc)
+
+
+def check_opensim_xml(path, what: str) -> Path:
+    """``path`` as a Path after checking that OpenSim can be handed the XML file safely
+    (:func:`myoforce.io.files.check_xml_file`: a regular file of bounded size, well-formed, no
+    DTD or entities, nesting depth bounded, no non-finite number outside bound elements)."""
+    from ..io.files import check_xml_file
+
+    check_xml_file(path, what)
+    return Path(path)
+
+
+#: (getter, property, lower bound, strict) of the muscle properties checked at load time
+_MUSCLE_CHECKS = (
+    ("getMaxIsometricForce", "max_isometric_force", 0.0, False),
+    ("getOptimalFiberLength", "optimal_fiber_length", 0.0, True),
+    ("getTendonSlackLength", "tendon_slack_length", 0.0, False),
+    ("getMaxContractionVelocity", "max_contraction_velocity", 0.0, True),
+)
+
+
+def check_model_values(model, path) -> None:
+    """Refuse a model whose muscles or bodies hold physically impossible values (InputFileError
+    naming the file, the component and the property): muscle max isometric force, optimal fiber
+    length, tendon slack length, max contraction velocity (finite; > 0, forces and slack lengths
+    >= 0), pennation angle at optimal fiber length in [0, 90) degrees; body mass finite >= 0 and
+    centre of mass finite."""
+    p = Path(path)
+    muscles = model.getMuscles()
+    for i in range(muscles.getSize()):
+        mus = muscles.get(i)
+        for getter, prop, low, strict in _MUSCLE_CHECKS:
+            value = float(getattr(mus, getter)())
+            if not math.isfinite(value) or value < low or (strict and value <= low):
+                raise InputFileError(p, f"muscle {mus.getName()!r} has {prop} = {value!r}; expected a finite value "
+                                        f"{'>' if strict else '>='} {low:g}")
+        alpha = float(mus.getPennationAngleAtOptimalFiberLength())
+        if not (math.isfinite(alpha) and 0.0 <= alpha < math.pi / 2):
+            raise InputFileError(p, f"muscle {mus.getName()!r} has pennation_angle_at_optimal = {alpha!r} rad; "
+                                    "expected a value in [0, pi/2)")
+    bodies = model.getBodySet()
+    for i in range(bodies.getSize()):
+        b = bodies.get(i)
+        mass = float(b.getMass())
+        com = _vec3(b.getMassCenter())
+        if not (math.isfinite(mass) and mass >= 0) or not all(math.isfinite(x) for x in com):
+            raise InputFileError(p, f"body {b.getName()!r} has mass {mass!r} kg and mass centre {com}; expected "
+                                    "finite values, mass >= 0")
 
 
 def read_osim_file(path):
     """The ``opensim.Model`` of an ``.osim`` file, neither initialized nor wrapped.
 
     The one place a model file is read (:func:`load_model` and the muscle-parameter / geometry
-    readers use it), so every reader refuses a missing, unreadable or empty file alike.
+    readers use it), so every reader refuses a missing, unreadable or empty file alike, and
+    OpenSim only ever sees an XML file that passed :func:`check_opensim_xml`.
 
     Parameters
     ----------
@@ -297,12 +374,15 @@ def read_osim_file(path):
     Raises
     ------
     InputFileError
-        The file is missing, OpenSim cannot build a model from it, or the model has no bodies
-        and no coordinates (OpenSim reads any XML file as an empty model).
+        The file is missing, not a regular file, too large, not well-formed, nested too deeply,
+        holds a non-finite number or a physically impossible muscle or body value
+        (:func:`check_model_values`), OpenSim cannot build a model from it, or the model has no
+        bodies and no coordinates (OpenSim reads any XML file as an empty model).
     """
     p = Path(path)
-    if not p.is_file():
+    if not p.exists() and not p.is_symlink():
         raise InputFileError(p, "model file not found: the path does not exist")
+    check_opensim_xml(p, "model file")
     osim = import_opensim()
     try:
         with quiet_opensim(osim):  # missing .vtp geometry is irrelevant here
@@ -311,6 +391,7 @@ def read_osim_file(path):
         raise InputFileError(p, f"OpenSim could not read the model: {_one_line(exc)}") from None
     if model.getNumCoordinates() == 0 and model.getBodySet().getSize() == 0:
         raise InputFileError(p, "not an OpenSim model: it has no bodies and no coordinates")
+    check_model_values(model, p)
     return model
 
 
@@ -539,7 +620,7 @@ def load_markers(source, rotation: RotationSpec = "auto") -> tuple[TimeSeries, n
     src_name = ""
     if isinstance(source, (str, os.PathLike)):
         p = Path(source)
-        if not p.is_file():
+        if not p.exists() and not p.is_symlink():
             raise InputFileError(p, "marker file not found")
         src_name = str(p)
         ext = p.suffix.lower()

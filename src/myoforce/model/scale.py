@@ -36,7 +36,8 @@ from ..backends import import_opensim
 from ..data.trial import ProvenanceStep
 from ..errors import DataQualityWarning, InputFileError, ModelError
 from ..io.atomic import atomic_write
-from .osim import OsimModel, quiet_opensim, as_model, load_markers, markers_to_table
+from .osim import (OsimModel, as_model, check_opensim_xml, load_markers, markers_to_table, opensim_message,
+                   quiet_opensim)
 
 __all__ = ["ScaleReport", "scale_model", "uniform_measurement"]
 
@@ -91,7 +92,12 @@ class ScaleReport:
 
 
 def _pairs_in_setup(setup: Path) -> list[tuple[str, list[tuple[str, str]]]]:
-    root = ET.parse(setup).getroot()
+    """(measurement name, marker pairs) of a ScaleTool setup already checked by
+    :func:`~myoforce.model.osim.check_opensim_xml`."""
+    try:
+        root = ET.parse(setup).getroot()
+    except ET.ParseError as exc:  # pragma: no cover - the XML check parsed it already
+        raise InputFileError(setup, f"is not well-formed XML ({exc})") from None
     out = []
     for meas in root.iter("Measurement"):
         if (meas.findtext("apply") or "true").strip().lower() == "false":
@@ -209,14 +215,14 @@ def scale_model(model, static, *, setup=None, mass: float | None = None, out_pat
     trial_markers = {x for x in ts.labels if not np.isnan(ts.channel(x)).all()}
 
     if setup is not None:
-        setup = Path(setup)
-        if not setup.is_file():
-            raise InputFileError(setup, "scale setup file not found")
+        setup = check_opensim_xml(setup, "ScaleTool setup file")
+        if not any(True for _ in ET.parse(setup).getroot().iter("ScaleTool")):
+            raise InputFileError(setup, "holds no <ScaleTool> element; expected an OpenSim ScaleTool setup")
         try:
             with quiet_opensim(osim):
                 tool = osim.ScaleTool(str(setup))
         except Exception as exc:
-            raise InputFileError(setup, f"OpenSim cannot read this ScaleTool setup: {exc}") from None
+            raise InputFileError(setup, f"OpenSim cannot read this ScaleTool setup: {opensim_message(exc)}") from None
         setup_dir = setup.resolve().parent
         for meas, pairs in _pairs_in_setup(setup):
             absent = sorted({x for pair in pairs for x in pair} - trial_markers)
@@ -229,21 +235,32 @@ def scale_model(model, static, *, setup=None, mass: float | None = None, out_pat
     with tempfile.TemporaryDirectory(prefix="myoforce_scale_") as tmp:
         tmpdir = Path(tmp)
         generic = m.fresh(initialize=False)
+        marker_set_path = None
         if tool is not None:
             marker_file = tool.getGenericModelMaker().getMarkerSetFileName()
             if marker_file and marker_file != "Unassigned":
                 mpath = Path(marker_file) if Path(marker_file).is_absolute() else setup_dir / marker_file
-                if not mpath.is_file():
+                if not mpath.exists() and not mpath.is_symlink():
                     raise InputFileError(setup, f"marker_set_file {marker_file!r} not found at {mpath}")
+                check_opensim_xml(mpath, "marker set file")
+                try:
+                    with quiet_opensim(osim):
+                        marker_set = osim.MarkerSet(str(mpath))
+                except Exception as exc:
+                    raise InputFileError(mpath, f"OpenSim cannot read this MarkerSet: {opensim_message(exc)}") from None
+                if marker_set.getSize() == 0:
+                    raise InputFileError(mpath, f"holds no Marker (the marker_set_file of setup {setup}); expected "
+                                                "an OpenSim MarkerSet")
                 with quiet_opensim(osim):
-                    generic.updateMarkerSet(osim.MarkerSet(str(mpath)))
+                    generic.updateMarkerSet(marker_set)
+                marker_set_path = mpath
         with quiet_opensim(osim):
             generic.initSystem()
         model_markers = {generic.getMarkerSet().get(i).getName() for i in range(generic.getMarkerSet().getSize())}
         matched = model_markers & trial_markers
         if len(matched) < 3:
             raise ModelError(
-                f"only {len(matched)} marker(s) of model {m.name!r} (after the setup's marker set) are in the "
+                f"only {len(matched)} marker(s) of model {m.label!r} (after the setup's marker set) are in the "
                 f"static trial {record['source']!r}; scaling needs markers on the model (give a setup with a "
                 f"marker_set_file) named as in the trial. Model markers: {sorted(model_markers)[:15]}; "
                 f"trial markers: {sorted(trial_markers)[:15]}")
@@ -295,8 +312,11 @@ def scale_model(model, static, *, setup=None, mass: float | None = None, out_pat
         if setup is not None and coord_file.strip() and coord_file.strip() != "Unassigned":
             src = Path(coord_file.strip())
             src = src if src.is_absolute() else setup.resolve().parent / src
-            if not src.is_file():
+            if not src.exists() and not src.is_symlink():
                 raise InputFileError(setup, f"MarkerPlacer coordinate_file {coord_file!r} not found at {src}")
+            from ..io.sto import read_sto
+
+            read_sto(src)  # a regular, bounded file on a sane grid before OpenSim's Storage reads it
             (tmpdir / src.name).write_bytes(src.read_bytes())  # OpenSim reads it from the subject folder
             mp.setCoordinateFileName(src.name)
 
@@ -310,17 +330,31 @@ def scale_model(model, static, *, setup=None, mass: float | None = None, out_pat
         if missing:
             warnings.warn(f"{len(missing)} marker-placer marker(s) absent from the static trial "
                           f"{record['source']!r} are left out: {list(missing)}", DataQualityWarning, stacklevel=2)
+        where = f"{setup}: " if setup is not None else ""
+        if marker_set_path is not None:
+            where = f"{where}(marker set {marker_set_path}) "
+        if not (math.isfinite(float(subject_mass)) and (float(subject_mass) > 0 or float(subject_mass) == -1.0)):
+            raise InputFileError(setup, f"subject mass {float(subject_mass)!r} kg; expected a positive mass")
         with quiet_opensim(osim):
-            ok = ms.getApply() and ms.processModel(generic, subject_dir, float(subject_mass))
+            try:
+                ok = ms.getApply() and ms.processModel(generic, subject_dir, float(subject_mass))
+            except Exception as exc:  # OpenSim's multi-line RuntimeError
+                raise ModelError(f"{where}OpenSim's ModelScaler failed on model {m.label!r} with static "
+                                 f"{record['source']!r}: {opensim_message(exc)}") from None
             if ms.getApply() and not ok:
-                raise ModelError(f"OpenSim's ModelScaler failed on model {m.name!r} with static {record['source']!r}")
+                raise ModelError(f"{where}OpenSim's ModelScaler failed on model {m.label!r} with static "
+                                 f"{record['source']!r}")
             generic.initSystem()
             before = osim.Model(generic)
             before.initSystem()
             if mp.getApply():
-                ok = mp.processModel(generic, subject_dir)
+                try:
+                    ok = mp.processModel(generic, subject_dir)
+                except Exception as exc:
+                    raise ModelError(f"{where}OpenSim's MarkerPlacer failed on model {m.label!r} with static "
+                                     f"{record['source']!r}: {opensim_message(exc)}") from None
                 if not ok:
-                    raise ModelError(f"OpenSim's MarkerPlacer failed on model {m.name!r}")
+                    raise ModelError(f"{where}OpenSim's MarkerPlacer failed on model {m.label!r}")
             else:
                 generic.printToXML(str(placed))
         if not placed.is_file():
