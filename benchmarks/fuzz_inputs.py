@@ -313,7 +313,7 @@ def classify(case: dict, res: dict, mutated_name: str, baseline: dict | None, fo
                 message = m.group(3)
                 if mutated_name not in message:
                     problems.append(("error_no_file", errors[0][:300]))
-                if len(message) > 600 or any(d in message for d in DUMP_MARKERS):
+                if len(message) > 2000 or any(d in message for d in DUMP_MARKERS):
                     problems.append(("error_multiline", errors[0][:300]))
         if others:
             problems.append(("stderr_noise", others[0][:200]))

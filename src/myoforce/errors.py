@@ -38,7 +38,7 @@ __all__ = [
 ]
 
 
-def one_line(text, limit: int = 600) -> str:
+def one_line(text, limit: int = 2000) -> str:
     """``text`` as one line of at most ``limit`` characters: line breaks and runs of white space
     become one space; a longer text is cut with `` ...``."""
     out = " ".join(str(text).split())

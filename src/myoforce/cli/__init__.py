@@ -4,19 +4,7 @@ Each sub-command lives in its own module of this package, which defines ``add_pa
 and ``run(args) -> int``. Modules import their heavy dependencies inside ``run``.
 
 Every failure ends in exactly one line on stderr, ``myoforce <command>: error: <message>
-(<ErrorClass>)``, and a non-zero exit status (:data:`EXIT_CODES`, the README's "Exit status"):
-
-====  =====================================================================================
-0     success
-1     error: bad input, one of myoforce's errors (:class:`~myoforce.errors.MyoforceError`) naming
-      the file, channel or parameter; an output that cannot be written (``OSError`` naming the
-      output); an option value or combination refused (``ValueError``, ``TypeError``,
-      ``KeyError``)
-2     bad command line (argparse)
-70    internal error: any other exception (``MemoryError``, ``RuntimeError`` from a native
-      library ...), a bug of myoforce: rerun with ``--debug`` and report it
-130   interrupted (Ctrl-C)
-====  =====================================================================================
+(<ErrorClass>)``, and a non-zero exit status (:mod:`myoforce.cli.status`, the README's "Exit status").
 """
 
 from __future__ import annotations
@@ -29,16 +17,7 @@ import sys
 import traceback
 import warnings
 
-__all__ = ["main", "EXIT_CODES", "error_line", "exit_code"]
-
-#: exit status of ``myoforce`` by outcome (module docstring; README "Exit status")
-EXIT_CODES = {
-    "success": 0,
-    "error": 1,
-    "usage": 2,
-    "internal": 70,
-    "interrupted": 130,
-}
+__all__ = ["main", "error_line", "exit_code"]
 
 # sub-command name -> module (in stage order); only modules that exist are offered.
 _COMMANDS = {
@@ -98,7 +77,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.command is None:
         parser.print_help()
-        return EXIT_CODES["usage"]
+        from .status import USAGE
+
+        return USAGE
     try:
         from .status import print_last
 
@@ -107,7 +88,9 @@ def main(argv: list[str] | None = None) -> int:
         return print_last(status)  # an "incomplete" reason is the last line, after the warnings
     except KeyboardInterrupt:
         print("myoforce: interrupted", file=sys.stderr)
-        return EXIT_CODES["interrupted"]
+        from .status import INTERRUPTED
+
+        return INTERRUPTED
     except BrokenPipeError:  # e.g. `myoforce info x.c3d | head`: the reader left, not an error
         import os
 
@@ -122,12 +105,14 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def exit_code(exc: BaseException) -> int:
-    """The exit status for an exception that ended a command (:data:`EXIT_CODES`)."""
+    """The exit status for an exception that ended a command (:mod:`myoforce.cli.status`): ERROR for
+    myoforce's errors, an OSError (output) or an option error; INTERNAL for any other."""
     from ..errors import MyoforceError
+    from .status import ERROR, INTERNAL
 
     if isinstance(exc, (MyoforceError, OSError, ValueError, TypeError, LookupError)):
-        return EXIT_CODES["error"]
-    return EXIT_CODES["internal"]
+        return ERROR
+    return INTERNAL
 
 
 def error_line(command: str, exc: BaseException) -> str:

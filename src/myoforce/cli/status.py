@@ -8,6 +8,9 @@
 3      incomplete: outputs written, but a stage left work undone — a solve left more frames
        unsolved than ``--max-failed-frames``, a method of ``run`` failed, or input columns were
        dropped; the reason is the last line on stderr
+70     internal error: an exception that is none of myoforce's errors (``myoforce.errors``), an
+       ``OSError`` (an output that cannot be written) or an option error (``ValueError``,
+       ``TypeError``, ``LookupError``): a bug of myoforce; rerun with ``--debug`` and report it
 130    interrupted (Ctrl-C)
 =====  =================================================================================
 """
@@ -16,9 +19,10 @@ from __future__ import annotations
 
 import sys
 
-__all__ = ["OK", "ERROR", "USAGE", "INCOMPLETE", "INTERRUPTED", "Incomplete", "incomplete", "print_last"]
+__all__ = ["OK", "ERROR", "USAGE", "INCOMPLETE", "INTERNAL", "INTERRUPTED", "Incomplete", "incomplete",
+           "print_last"]
 
-OK, ERROR, USAGE, INCOMPLETE, INTERRUPTED = 0, 1, 2, 3, 130
+OK, ERROR, USAGE, INCOMPLETE, INTERNAL, INTERRUPTED = 0, 1, 2, 3, 70, 130
 
 
 class Incomplete(int):

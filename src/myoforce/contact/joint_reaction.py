@@ -277,11 +277,12 @@ def _coerce_kinematics(kinematics, model: OsimModel) -> Kinematics:
     raise TypeError(f"kinematics must be Kinematics or a coordinates .mot/.sto path, got {type(kinematics).__name__}")
 
 
-def _check_covers(name: str, span: tuple[float, float], time: np.ndarray, kin_name: str = "kinematics") -> None:
+def _check_covers(name: str, span: tuple[float, float], time: np.ndarray, source: str = "",
+                  kin_name: str = "kinematics") -> None:
     t0, t1 = float(time[0]), float(time[-1])
     if span[0] > t0 + _TIME_TOL or span[1] < t1 - _TIME_TOL:
-        raise InputDataError(f"{name} span {span[0]:.6g}-{span[1]:.6g} s but the kinematics {kin_name!r} span "
-                             f"{t0:.6g}-{t1:.6g} s; {name} must cover every kinematics frame")
+        raise InputDataError(f"{name} span {span[0]:.6g}-{span[1]:.6g} s ({source}) but the kinematics span "
+                             f"{t0:.6g}-{t1:.6g} s ({kin_name}); {name} must cover every kinematics frame")
 
 
 def _check_inputs(kin: Kinematics, forces, external_loads, grf, actuators) -> None:
@@ -497,7 +498,7 @@ def _prepare_model(osim, m: OsimModel, kin: Kinematics, forces, external_loads, 
     actuator_names = [acts.get(i).getName() for i in range(acts.getSize())]
     coordinate_names = [c.name for c in m.coordinates]
     fr = _coerce_forces(forces, actuator_names, coordinate_names, m.name, actuators is not None)
-    _check_covers(f"forces {fr.source!r}", (float(fr.time[0]), float(fr.time[-1])), time,
+    _check_covers("forces", (float(fr.time[0]), float(fr.time[-1])), time, fr.source,
                   kin.coordinates.name or "kinematics")
     missing = [n for n in actuator_names if n not in fr.by_actuator]
     if other_actuators is None:
@@ -518,7 +519,7 @@ def _prepare_model(osim, m: OsimModel, kin: Kinematics, forces, external_loads, 
                          f"{om.getConstraintSet().getSize()}")
     loads = prepare_external_loads(m, kin.coordinates, external_loads, grf, folder, **load_options)
     if loads.span is not None:
-        _check_covers(f"external loads {loads.record.get('grf', '')!r}", loads.span, time,
+        _check_covers("external loads", loads.span, time, str(loads.record.get("grf", "")),
                       kin.coordinates.name or "kinematics")
     gen_names = {c: f"myoforce_generalized_force_{c}" for c in fr.generalized}
     for c, name in gen_names.items():

@@ -300,6 +300,8 @@ def check_layout(path: Path, header: bytes, params: dict, processor: int) -> Lay
     n_analogs = int(_first(params, "ANALOG", "USED", 0))
     if n_points < 0 or n_analogs < 0:
         raise InputFileError(path, f"POINT:USED is {n_points} and ANALOG:USED {n_analogs}; counts must be >= 0")
+    if n_points != hdr_points:
+        raise InputFileError(path, f"header word 2 gives {hdr_points} points, POINT:USED {n_points}")
     if not (math.isfinite(hdr_scale) and hdr_scale != 0):
         raise InputFileError(path, f"header scale factor (words 7-8) is {hdr_scale!r}; expected a non-zero number "
                                    "(< 0: float data, > 0: integer data)")
@@ -342,12 +344,13 @@ def check_layout(path: Path, header: bytes, params: dict, processor: int) -> Lay
         raise InputFileError(path, f"POINT:FRAMES is {frames_param} but the header spans frames {first}-{last} "
                                    f"({n_header} frames)")
     n_frames = frames_param or n_header
-    actual = params.get(("TRIAL", "ACTUAL_START_FIELD"))
-    if actual is not None and actual.type == 2 and len(actual.values) >= 2 and first != 65535:
-        start_field = (actual.values[0] & 0xFFFF) + 65536 * (actual.values[1] & 0xFFFF)
-        if start_field and start_field != first:
-            raise InputFileError(path, f"header first frame {first} disagrees with TRIAL:ACTUAL_START_FIELD "
-                                       f"{start_field}")
+    for name, word in (("ACTUAL_START_FIELD", first), ("ACTUAL_END_FIELD", last)):
+        actual = params.get(("TRIAL", name))
+        if actual is not None and actual.type == 2 and len(actual.values) >= 2 and word != 65535:
+            field_value = (actual.values[0] & 0xFFFF) + 65536 * (actual.values[1] & 0xFFFF)
+            if field_value and field_value != word:
+                raise InputFileError(path, f"header {'first' if name.endswith('START_FIELD') else 'last'} frame "
+                                           f"{word} disagrees with TRIAL:{name} {field_value}")
     if rate:
         if n_frames / rate > MAX_DURATION or first / rate > MAX_ABS_TIME:
             raise InputFileError(path, f"{n_frames} frames from frame {first} at {rate:.6g} Hz span more than the "
@@ -398,8 +401,9 @@ def _check_analog_scales(path: Path, params: dict, n_analogs: int) -> None:
     if len(scales) < n_analogs:
         raise InputFileError(path, f"ANALOG:SCALE has {len(scales)} values for ANALOG:USED = {n_analogs} channels")
     for k, s in enumerate(scales[:n_analogs]):
-        if not (isinstance(s, (int, float)) and math.isfinite(s) and s != 0):
-            raise InputFileError(path, f"ANALOG:SCALE of channel {k + 1} is {s!r}; expected a finite, non-zero factor")
+        if not (isinstance(s, (int, float)) and math.isfinite(s) and 1e-12 <= abs(s) <= 1e12):
+            raise InputFileError(path, f"ANALOG:SCALE of channel {k + 1} is {s!r}; expected a finite factor between "
+                                       "1e-12 and 1e12 in magnitude")
     offsets = params.get(("ANALOG", "OFFSET"))
     if offsets is not None and offsets.values and len(offsets.values) < n_analogs:
         # ezc3d continues OFFSET with OFFSET2 ...; count those too
@@ -408,8 +412,9 @@ def _check_analog_scales(path: Path, params: dict, n_analogs: int) -> None:
         if total < n_analogs:
             raise InputFileError(path, f"ANALOG:OFFSET has {total} values for ANALOG:USED = {n_analogs} channels")
     gen = _first(params, "ANALOG", "GEN_SCALE", 1.0)
-    if not (math.isfinite(gen) and gen != 0):
-        raise InputFileError(path, f"ANALOG:GEN_SCALE is {gen!r}; expected a finite, non-zero factor")
+    if not (math.isfinite(gen) and 1e-12 <= abs(gen) <= 1e12):
+        raise InputFileError(path, f"ANALOG:GEN_SCALE is {gen!r}; expected a finite factor between 1e-12 and 1e12 "
+                                   "in magnitude")
 
 
 def _check_rotations(path: Path, params: dict, n_frames: int, size: int, processor: int) -> None:

@@ -135,8 +135,10 @@ class _Refused(Exception):
 
 
 def _number_problem(tag: str, text: str) -> str | None:
-    """Why the numeric text of element ``tag`` is refused, or None."""
-    if tag in _TEXT_TAGS or tag in _BOUND_TAGS or tag.endswith(_BOUND_SUFFIXES):
+    """Why the text of element ``tag`` is refused, or None: a list of numbers holding a non-finite
+    one or one beyond :data:`MAX_XML_NUMBER` (bound elements: only NaN), or numbers mixed with text
+    (``0.1 abc 0.3``: OpenSim would read part of it silently)."""
+    if tag in _TEXT_TAGS:
         return None
     tokens = text.split()
     if not tokens or len(tokens) > 4096:
@@ -146,11 +148,18 @@ def _number_problem(tag: str, text: str) -> str | None:
         try:
             values.append(float(tok))
         except ValueError:
-            return None  # not a numeric element
+            values.append(None)
+    numbers = [v for v in values if v is not None]
+    if not numbers:
+        return None  # a text element (a name, a boolean, a file name)
+    if len(numbers) < len(values):
+        bad = next(t for t, v in zip(tokens, values) if v is None)
+        return f"mixes numbers with the text {bad[:40]!r}"
+    bound = tag in _BOUND_TAGS or tag.endswith(_BOUND_SUFFIXES)
     for tok, x in zip(tokens, values):
-        if not math.isfinite(x):
+        if math.isnan(x) or (not bound and math.isinf(x)):
             return f"holds the non-finite number {tok!r}"
-        if abs(x) > MAX_XML_NUMBER:
+        if not bound and abs(x) > MAX_XML_NUMBER:
             return f"holds the number {tok}, beyond +-{MAX_XML_NUMBER:g} (corrupt value?)"
     return None
 
@@ -164,7 +173,7 @@ def check_xml_file(path, what: str = "XML file", *, max_bytes: int | None = None
     DOCTYPE (so no entity can be declared or expanded), elements nested at most ``max_depth``
     (:data:`MAX_XML_DEPTH`) deep and, with ``numbers``, no element whose text is all numbers
     holding a non-finite one or one beyond :data:`MAX_XML_NUMBER` (bound elements such as
-    ``max_control`` or ``range`` may hold ``Inf``).
+    ``max_control`` or ``range`` may hold ``Inf``, not NaN), nor numbers mixed with text.
 
     Raises
     ------

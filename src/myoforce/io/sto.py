@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 import re
 import warnings
+from array import array
 from pathlib import Path
 from typing import Collection, Iterable, Literal
 
@@ -336,7 +337,7 @@ def read_sto(path, *, rotational: Collection[str] | None = None,
     n_cols = len(labels)
 
     # data
-    rows: list[list[float]] = []
+    flat = array("d")  # 8 bytes a value (a list of Python floats takes 32)
     line_of_row: list[int] = []
     for i in range(labels_at + 1, len(lines)):
         line = lines[i]
@@ -349,14 +350,16 @@ def read_sto(path, *, rotational: Collection[str] | None = None,
                 f"label: time + {n_cols - 1})"
             )
         try:
-            rows.append([float(x) for x in fields])
+            flat.extend([float(x) for x in fields])
         except ValueError:
             for x, lab in zip(fields, labels):
                 to_float(x, path, i + 1, lab)
         line_of_row.append(i + 1)
-    if not rows:
+    if not line_of_row:
         raise InputFileError(path, "no data rows after the column labels")
-    data = np.asarray(rows, dtype=float)
+    rows = line_of_row  # one per data row (counted in the header check below)
+    data = np.frombuffer(flat, dtype=float).reshape(len(line_of_row), n_cols).copy()
+    del flat
     if duplicate_times not in ("error", "drop"):
         raise ValueError(f"duplicate_times must be 'error' or 'drop', got {duplicate_times!r}")
     if duplicate_times == "drop" and len(data) > 1:

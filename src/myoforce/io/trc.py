@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from array import array
 from pathlib import Path
 
 import numpy as np
@@ -137,7 +138,7 @@ def read_trc(path) -> TimeSeries:
     scale = _LENGTH_UNITS[unit.lower()]
 
     n_fields = 2 + 3 * n_markers
-    rows: list[list[float]] = []
+    flat = array("d")  # 8 bytes a value (a list of Python floats takes 32)
     times: list[float] = []
     line_of_row: list[int] = []
     for i in range(5, len(lines)):
@@ -159,24 +160,23 @@ def read_trc(path) -> TimeSeries:
                 f"than the {3 * n_markers} coordinates of NumMarkers={n_markers}"
             )
         times.append(to_float(fields[1], path, line_no, "Time"))
-        row = []
         for j in range(3 * n_markers):
             text = fields[2 + j]
             if text == "":
-                row.append(np.nan)
+                flat.append(np.nan)
             else:
-                row.append(to_float(text, path, line_no, f"{markers[j // 3]}.{'XYZ'[j % 3]}"))
-        rows.append(row)
+                flat.append(to_float(text, path, line_no, f"{markers[j // 3]}.{'XYZ'[j % 3]}"))
         line_of_row.append(line_no)
-    if len(rows) != n_frames_header:
+    n_rows = len(line_of_row)
+    if n_rows != n_frames_header:
         raise InputFileError(
-            path, f"header NumFrames={n_frames_header} but the file has {len(rows)} data rows"
+            path, f"header NumFrames={n_frames_header} but the file has {n_rows} data rows"
         )
-    if not rows:
+    if not n_rows:
         raise InputFileError(path, "no data rows")
     time = np.asarray(times)
     check_time(time, path, line_of_row, label="Time")
-    values = np.asarray(rows, dtype=float).reshape(len(rows), n_markers, 3) * scale
+    values = np.frombuffer(flat, dtype=float).reshape(n_rows, n_markers, 3) * scale
     check_cells(values, markers, ["m"] * n_markers, path, line_of_row)
     return TimeSeries(time, values, tuple(markers), "m", frame="opensim", name=path.name,
                       missing=MISSING_MARKER)

@@ -28,6 +28,7 @@ from typing import Literal, Mapping
 import numpy as np
 
 from ..errors import InputFileError
+from ..io.files import check_xml_file
 
 __all__ = ["CoordinateActuatorSpec", "read_actuators_xml", "reserve_actuators", "model_coordinate_actuators"]
 
@@ -99,9 +100,12 @@ def _float(path, elem, tag, default):
     if low in ("-inf", "-infinity"):
         return -math.inf
     try:
-        return float(raw)
+        value = float(raw)
     except ValueError:
-        raise InputFileError(path, f"actuator {elem.get('name')!r}: <{tag}> must be a number, found {raw!r}") from None
+        value = math.nan
+    if math.isnan(value):
+        raise InputFileError(path, f"actuator {elem.get('name')!r}: <{tag}> must be a number, found {raw!r}")
+    return value
 
 
 def _axis(path, elem, tag):
@@ -157,8 +161,9 @@ def read_actuators_xml(
         type that cannot be expressed on one coordinate.
     """
     path = Path(path)
-    if not path.is_file():
+    if not path.exists() and not path.is_symlink():
         raise InputFileError(path, "actuator file not found")
+    check_xml_file(path, "actuator (ForceSet) file")  # regular, bounded, no DTD, finite numbers
     try:
         root = ET.parse(path).getroot()
     except ET.ParseError as exc:
