@@ -55,13 +55,17 @@ def opensim_tool_kinematics(osim_model, path, times, *, lowpass=None, engine="nu
     from ..data import Kinematics, TimeSeries
     from ..errors import ChannelError, InputFileError
 
+    from ..io.sto import read_sto
+    from .osim import opensim_message
+
     if engine not in ("numpy", "opensim"):
         raise ValueError(f"engine must be 'numpy' or 'opensim', got {engine!r}")
     osim = import_opensim()
+    read_sto(path, rotational=())  # a regular file on a sane time grid, no NaN, before OpenSim reads it
     try:
         st = osim.Storage(str(path))
     except Exception as exc:  # OpenSim raises RuntimeError with its own message
-        raise InputFileError(path, f"OpenSim cannot read the coordinates file ({exc})") from None
+        raise InputFileError(path, f"OpenSim cannot read the coordinates file ({opensim_message(exc)})") from None
     if st.isInDegrees():
         osim_model.getSimbodyEngine().convertDegreesToRadians(st)
     if lowpass is not None:
