@@ -144,7 +144,7 @@ def targets() -> list[Target]:
                        "static": [f"{E}/static01_out.c3d"]},
                ["myoforce", "run", "--model", "{model}", "--trial", "{trial}", "--static", "{static}",
                 "--methods", "so-II", "--out", "out/run", "--no-progress"], ("trial", "static", "model"), 0.3, 300,
-               quick=False),
+               extra={"profile": "cache:example_model.myoforce.toml"}, quick=False),
         Target("emg-driven predict", {"params": ["cache:params.json"], "trial": [f"{C}/PS_ngait_og_ss9.c3d"]},
                ["myoforce", "emg-driven", "predict", "--params", "{params}", "--trial", "{trial}", "--out", "out/pred"],
                ("params", "trial", "kinematics", "kinetics", "trc"), 0.3, 300,
@@ -366,7 +366,10 @@ def api_problems(case, res, baseline) -> list:
             if isinstance(item, dict) and item.get("nonfinite"):
                 found.append(("nonfinite_output", f"{key}: non-finite value without a declared meaning"))
     if baseline is not None and case["operator"] in fm.METADATA_MUTATIONS:
-        for key in ("markers", "analogs", "emg", "series"):
+        # a relabelled channel legitimately changes which channels are recognised as EMG
+        series_keys = ("markers", "analogs", "series") if case["operator"] == "c_param_string" else \
+            ("markers", "analogs", "emg", "series")
+        for key in series_keys:
             if key in summary or key in baseline:
                 why = _series_differ(summary.get(key), baseline.get(key))
                 if why:
@@ -452,6 +455,11 @@ def prepare_cache(data: Path, cache: Path, env, tlist) -> None:
         f"ts = read_sto(r'{data / G / 'subject01_walk1_grf.mot'}')\n"
         f"write_csv(r'{cache / 'subject01_walk1_grf.csv'}', ts)\n"
         f"shutil.copy(example_model_path(), r'{cache / 'example_model.osim'}')\n"
+        "try:\n"
+        "    from myoforce.model.profile import profile_path\n"
+        f"    shutil.copy(profile_path(example_model_path()), profile_path(r'{cache / 'example_model.osim'}'))\n"
+        "except ImportError:\n"
+        "    pass\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True, env=env)
     if any(t.name == "emg-driven predict" for t in tlist) and not (cache / "params.json").is_file():

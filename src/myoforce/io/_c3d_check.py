@@ -255,7 +255,7 @@ def _check_values(path: Path, params: dict) -> None:
         base = name.rstrip("0123456789")
         if p.type == -1 and (group, base) in _TEXT_PARAMETERS:
             for k, text in enumerate(p.values):
-                bad = [c for c in text if 0 < ord(c) < 32 or ord(c) == 127]
+                bad = [c for c in text if 0 < ord(c) < 32 or 127 <= ord(c) < 160]
                 if bad:
                     raise InputFileError(path, f"parameter {p.key} entry {k + 1} ({text.strip()!r}) holds the control "
                                                f"character {bad[0]!r} (corrupt parameter section?)")

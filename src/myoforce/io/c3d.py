@@ -57,8 +57,19 @@ def _strings(params: dict, group: str, name: str) -> list[str]:
             if suffix:
                 break
             continue
-        out.extend(str(v).strip() for v in (value if not isinstance(value, str) else [value]))
+        out.extend(_text(v).strip() for v in (value if not isinstance(value, str) else [value]))
     return out
+
+
+def _text(value) -> str:
+    """A C3D string as text: bytes that are not UTF-8 (ezc3d hands them over as surrogates) are
+    read as Latin-1, the 8-bit code page of older capture software (``\xb5V`` is µV)."""
+    text = str(value)
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        text = text.encode("utf-8", "surrogateescape").decode("latin-1")
+    return text
 
 
 def _numbers(params: dict, group: str, name: str) -> np.ndarray | None:
@@ -553,7 +564,13 @@ def _select_emg(path: Path, analogs: TimeSeries | None, emg_labels, plate_channe
 
 def _read_events(path: Path, params: dict) -> Events:
     used = _first_number(params, "EVENT", "USED")
+    labels_all = _strings(params, "EVENT", "LABELS")
+    if used is not None and not (np.isfinite(used) and 0 <= used == int(used)):
+        raise InputFileError(path, f"EVENT:USED is {used:g}; expected a number of events >= 0")
     n = int(used) if used else 0
+    if n != len([x for x in labels_all if x]) and labels_all and any(labels_all):
+        raise InputFileError(path, f"EVENT:USED is {n} but EVENT:LABELS names {len([x for x in labels_all if x])} "
+                                   "event(s)")
     if n == 0:
         return Events()
     times = _numbers(params, "EVENT", "TIMES")

@@ -34,7 +34,7 @@ import numpy as np
 from ..backends import import_opensim
 from ..data import Kinematics, MusculotendonGeometry, TimeSeries
 from ..data.limits import check_kinematics
-from ..errors import ChannelError, DataQualityWarning, InputFileError
+from ..errors import ChannelError, DataQualityWarning, InputDataError, InputFileError
 from ._geometry_topology import ModelTopology, analyze_model
 from .muscle_parameters import _model_digest, _opensim_model_of, load_model_copy, model_muscles
 
@@ -458,6 +458,7 @@ def _compute_loaded(m, state, label, kin, muscles, coordinates, missing, window,
     velocities = -np.einsum("fmc,fc->fm", arms[:, :, independent], qdot[:, independent])
     time = kin.time
     names = tuple(mu.getName() for mu in chosen)
+    _check_finite_geometry(label, kin, names, lengths, arms)
     return MusculotendonGeometry(
         lengths=TimeSeries(time, lengths, names, "m", frame="model", name="musculotendon lengths"),
         velocities=TimeSeries(time, velocities, names, "m/s", frame="model", name="musculotendon velocities"),
@@ -465,6 +466,21 @@ def _compute_loaded(m, state, label, kin, muscles, coordinates, missing, window,
         coordinates=tuple(topo.coordinate_names[k] for k in columns),
         flagged=flagged,
     )
+
+
+def _check_finite_geometry(label, kin, names, lengths, arms) -> None:
+    """A non-finite length or moment arm comes from the model or the kinematics (a path point or
+    wrap object that cannot be evaluated at that pose): an error naming both, the muscle and the
+    time, before any consumer turns it into NaN forces."""
+    for what, values in (("length", lengths), ("moment arm", arms)):
+        bad = ~np.isfinite(values)
+        if bad.any():
+            idx = tuple(int(x) for x in np.argwhere(bad)[0])
+            f, j = idx[0], idx[1]
+            raise InputDataError(f"musculotendon {what} of muscle {names[j]!r} is {float(values[idx])!r} "
+                                 f"at t = {float(kin.time[f]):.6g} s (model {label}, kinematics "
+                                 f"{kin.coordinates.name or 'kinematics'!r}); check the muscle's path in the model and "
+                                 "the pose at that time")
 
 
 class _EquivalentForces:
