@@ -144,7 +144,8 @@ def targets() -> list[Target]:
                        "static": [f"{E}/static01_out.c3d"]},
                ["myoforce", "run", "--model", "{model}", "--trial", "{trial}", "--static", "{static}",
                 "--methods", "so-II", "--out", "out/run", "--no-progress"], ("trial", "static", "model"), 0.3, 300,
-               extra={"profile": "cache:example_model.myoforce.toml"}, quick=False),
+               extra={"profile": "cache:example_model.myoforce.toml", "setup": "cache:example_model_scale_setup.xml"},
+               quick=False),
         Target("emg-driven predict", {"params": ["cache:params.json"], "trial": [f"{C}/PS_ngait_og_ss9.c3d"]},
                ["myoforce", "emg-driven", "predict", "--params", "{params}", "--trial", "{trial}", "--out", "out/pred"],
                ("params", "trial", "kinematics", "kinetics", "trc"), 0.3, 300,
@@ -385,22 +386,29 @@ def _resolve(source: str, data: Path, cache: Path) -> Path:
     return cache / source[6:] if source.startswith("cache:") else data / source
 
 
-def build_case(index: int, seed: int, tlist, weights, data: Path, cache: Path, root: Path) -> dict:
-    rng = random.Random(f"{seed}:{index}")
-    target = rng.choices(tlist, weights=weights)[0]
-    folder = root / f"case{index:05d}"
+def copy_inputs(target: Target, folder: Path, pick, data: Path, cache: Path) -> dict:
+    """A fresh ``folder`` with ``out/`` and the target's inputs (``pick(role, sources)`` chooses one
+    source per role) and extra files; returns role -> file name."""
     if folder.exists():
         shutil.rmtree(folder)
     (folder / "out").mkdir(parents=True)
     names = {}
     for role, sources in target.inputs.items():
-        src = _resolve(rng.choice(sources), data, cache)
+        src = _resolve(pick(role, sources), data, cache)
         shutil.copy(src, folder / src.name)
         names[role] = src.name
     for role, source in target.extra.items():
         src = _resolve(source, data, cache)
         shutil.copy(src, folder / src.name)
         names[role] = src.name
+    return names
+
+
+def build_case(index: int, seed: int, tlist, weights, data: Path, cache: Path, root: Path) -> dict:
+    rng = random.Random(f"{seed}:{index}")
+    target = rng.choices(tlist, weights=weights)[0]
+    folder = root / f"case{index:05d}"
+    names = copy_inputs(target, folder, lambda role, sources: rng.choice(sources), data, cache)
     if target.name == "scale":  # the setup names its marker set file; keep the names consistent
         names["markerset"] = "gait2392_Scale_MarkerSet.xml"
     role = rng.choice([r for r in target.mutable if r in names])
@@ -455,9 +463,9 @@ def prepare_cache(data: Path, cache: Path, env, tlist) -> None:
         f"ts = read_sto(r'{data / G / 'subject01_walk1_grf.mot'}')\n"
         f"write_csv(r'{cache / 'subject01_walk1_grf.csv'}', ts)\n"
         f"shutil.copy(example_model_path(), r'{cache / 'example_model.osim'}')\n"
-        "try:\n"
-        "    from myoforce.model.profile import profile_path\n"
-        f"    shutil.copy(profile_path(example_model_path()), profile_path(r'{cache / 'example_model.osim'}'))\n"
+        "try:  # the example model's profile and scale setup beside the copy (the pipeline reads them there)\n"
+        "    from myoforce.examples.profile import write_example_profile\n"
+        f"    write_example_profile(r'{cache / 'example_model.osim'}')\n"
         "except ImportError:\n"
         "    pass\n"
     )
@@ -481,17 +489,8 @@ def baseline_runs(tlist, data, cache, root, env) -> tuple[dict, list]:
         variants = t.inputs.get("file", [None]) if t.argv[0] == sys.executable else [None]
         for variant in variants:
             folder = root / f"baseline_{re.sub(r'[^A-Za-z0-9]+', '_', t.name)}_{len(summaries)}"
-            if folder.exists():
-                shutil.rmtree(folder)
-            (folder / "out").mkdir(parents=True)
-            names = {}
-            for role, sources in t.inputs.items():
-                src = _resolve(variant if (variant and role == "file") else sources[0], data, cache)
-                shutil.copy(src, folder / src.name)
-                names[role] = src.name
-            for role, source in t.extra.items():
-                src = _resolve(source, data, cache)
-                shutil.copy(src, folder / src.name)
+            names = copy_inputs(t, folder, lambda role, sources: variant if (variant and role == "file") else sources[0],
+                                data, cache)
             argv = [a.format(**names) if "{" in a else a for a in t.argv]
             res = run_process(argv, folder, t.timeout * 2, env)
             bad = output_problems(folder / "out")

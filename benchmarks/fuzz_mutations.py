@@ -13,6 +13,7 @@ non-monotonic time, FIFOs and /dev/zero behind a file name, deeply nested and en
 
 from __future__ import annotations
 
+import math
 import os
 import re
 import struct
@@ -397,11 +398,16 @@ def c_header_flip(rng, data: bytes, name: str):
     return bytes(buf), f"header byte {k} = {buf[k]}"
 
 
-def c_param_dims(rng, data: bytes, name: str):
+def _picked(rng, data: bytes, **kind):
+    """One parameter of the file (mostly one myoforce relies on) and the file's endianness."""
     got = _c3d_params(data)
     if not got:
-        return None
-    p = _pick_param(rng, got[0])
+        return None, None
+    return _pick_param(rng, got[0], **kind), got[1]
+
+
+def c_param_dims(rng, data: bytes, name: str):
+    p, _ = _picked(rng, data)
     if p is None:
         return None
     group, pname, body, nd, dims, dstart, t = p
@@ -417,10 +423,7 @@ def c_param_dims(rng, data: bytes, name: str):
 
 
 def c_param_type(rng, data: bytes, name: str):
-    got = _c3d_params(data)
-    if not got:
-        return None
-    p = _pick_param(rng, got[0])
+    p, _ = _picked(rng, data)
     if p is None:
         return None
     buf = bytearray(data)
@@ -430,17 +433,11 @@ def c_param_type(rng, data: bytes, name: str):
 
 
 def c_param_value(rng, data: bytes, name: str):
-    got = _c3d_params(data)
-    if not got:
-        return None
-    params, endian = got
-    p = _pick_param(rng, params, numeric=True)
+    p, endian = _picked(rng, data, numeric=True)
     if p is None:
         return None
     group, pname, body, nd, dims, dstart, t = p
-    n = 1
-    for d in dims:
-        n *= d
+    n = math.prod(dims)
     if n == 0:
         return None
     k = rng.randrange(n) if rng.random() < 0.5 else 0
@@ -460,19 +457,13 @@ def c_param_value(rng, data: bytes, name: str):
 
 
 def c_param_string(rng, data: bytes, name: str):
-    got = _c3d_params(data)
-    if not got:
-        return None
-    p = _pick_param(rng, got[0], text=True)
+    p, _ = _picked(rng, data, text=True)
     if p is None:
         return None
     group, pname, body, nd, dims, dstart, t = p
     if not dims or dims[0] == 0:
         return None
-    width = dims[0]
-    count = 1
-    for d in dims[1:]:
-        count *= d
+    width, count = dims[0], math.prod(dims[1:])
     if count == 0:
         return None
     buf = bytearray(data)

@@ -3,6 +3,7 @@ numbers with a precise error location, unit conversion to SI and float formattin
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -14,7 +15,7 @@ from .files import read_input_bytes
 
 __all__ = ["read_text_lines", "to_float", "si_scale", "format_float", "check_label", "check_time",
            "check_cells", "check_output_values", "check_text_field",
-           "flatten_columns"]
+           "header_count", "flatten_columns"]
 
 def read_text_lines(path, what: str = "text file") -> list[str]:
     """All lines of a text file without their line endings (UTF-8, Latin-1 as fallback).
@@ -57,6 +58,19 @@ def check_text_field(text: str, path, what: str) -> str:
     if bad:
         raise InputFileError(path, f"{what} {text!r} holds the control character {bad[0]!r} (corrupt header?)")
     return text
+
+
+def header_count(text: str, path, what: str, *, limit: float = 1e12) -> int:
+    """A whole-number header field (``nRows=300``, TRC ``NumFrames``; ``300.0`` accepted) as an int;
+    InputFileError ``<what>=<text>: expected a whole number >= 0`` otherwise (``inf``, ``nan``,
+    ``abc``, ``-1``: never an OverflowError)."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and 0 <= value < limit and value == int(value)):
+        raise InputFileError(path, f"{what}={text!r}: expected a whole number >= 0")
+    return int(value)
 
 
 def format_float(x: float) -> str:

@@ -27,7 +27,7 @@ import numpy as np
 from ..data.timeseries import TimeSeries
 from ..errors import ChannelError, DataQualityWarning, InputFileError
 from .atomic import atomic_write
-from ._text import check_cells, check_label, check_output_values, check_text_field, check_time, flatten_columns, format_float, read_text_lines, si_scale, to_float
+from ._text import check_cells, check_label, check_output_values, check_text_field, header_count, check_time, flatten_columns, format_float, read_text_lines, si_scale, to_float
 
 __all__ = ["read_sto", "read_sto_header", "write_sto", "infer_sto_units", "MISSING_POINT"]
 
@@ -493,24 +493,13 @@ def _check_counts(header: dict, n_rows: int, n_cols: int, path) -> None:
                               ("nColumns", n_cols, "columns"),
                               ("datacolumns", n_cols, "columns")):
         if key in header:
-            declared = _count(header[key], key, path)
+            declared = header_count(header[key], path, f"header {key}")
             if declared != actual:
                 warnings.warn(
                     f"{path}: header {key}={declared} but the file has {actual} {what}",
                     DataQualityWarning,
                     stacklevel=3,
                 )
-
-
-def _count(text: str, key: str, path) -> int:
-    """A header count (``nRows=300``; ``300.0`` accepted): a whole number >= 0."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise InputFileError(path, f"header {key}={text!r} is not a number") from None
-    if not (math.isfinite(value) and value >= 0 and value == int(value) and value < 1e12):
-        raise InputFileError(path, f"header {key}={text!r}: expected a whole number >= 0")
-    return int(value)
 
 
 # --------------------------------------------------------------------------- write

@@ -15,7 +15,6 @@ A blank coordinate is a missing (occluded) marker sample and reads as NaN.
 
 from __future__ import annotations
 
-import math
 import warnings
 from array import array
 from pathlib import Path
@@ -26,7 +25,7 @@ from ..data.timeseries import TimeSeries
 from ..data.limits import check_rate
 from ..errors import DataQualityWarning, InputFileError
 from .atomic import atomic_write
-from ._text import (check_cells, check_label, check_text_field, check_time, format_float,
+from ._text import (check_cells, check_label, check_text_field, check_time, format_float, header_count,
                     read_text_lines, to_float)
 
 __all__ = ["read_trc", "read_trc_header", "write_trc", "MISSING_MARKER"]
@@ -61,7 +60,7 @@ def _split_header(lines: list[str], path) -> tuple[dict[str, str], list[str]]:
                                        f"{', '.join(keys)})")
     check_rate(header["DataRate"], path, "line 3: header DataRate")
     for key in ("NumFrames", "NumMarkers"):
-        _count(header[key], key, path)
+        header_count(header[key], path, f"line 3: header {key}", limit=1e9)
     check_text_field(header["Units"], path, "line 3: header Units")
     names = [x.strip() for x in lines[3].split("\t")]
     if len(names) < 2 or names[0] != "Frame#" or names[1].lower() != "time":
@@ -123,8 +122,8 @@ def read_trc(path) -> TimeSeries:
     path = Path(path)
     lines = read_text_lines(path)
     header, markers = _split_header(lines, path)
-    n_markers = _count(header["NumMarkers"], "NumMarkers", path)
-    n_frames_header = _count(header["NumFrames"], "NumFrames", path)
+    n_markers = header_count(header["NumMarkers"], path, "line 3: header NumMarkers", limit=1e9)
+    n_frames_header = header_count(header["NumFrames"], path, "line 3: header NumFrames", limit=1e9)
     if n_markers != len(markers):
         raise InputFileError(
             path, f"header NumMarkers={n_markers} but line 4 names {len(markers)} markers"
@@ -180,17 +179,6 @@ def read_trc(path) -> TimeSeries:
     check_cells(values, markers, ["m"] * n_markers, path, line_of_row)
     return TimeSeries(time, values, tuple(markers), "m", frame="opensim", name=path.name,
                       missing=MISSING_MARKER)
-
-
-def _count(text: str, key: str, path) -> int:
-    """A whole-number header field (``NumFrames``; ``300.0`` accepted)."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise InputFileError(path, f"line 3: header {key}={text!r}; expected a whole number") from None
-    if not (math.isfinite(value) and value >= 0 and value == int(value) and value < 1e9):
-        raise InputFileError(path, f"line 3: header {key}={text!r}; expected a whole number >= 0")
-    return int(value)
 
 
 def write_trc(path, markers: TimeSeries, *, units: str = "mm") -> None:
