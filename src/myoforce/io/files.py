@@ -18,6 +18,7 @@ from pathlib import Path
 from ..errors import InputFileError
 
 __all__ = [
+    "an",
     "MAX_TEXT_BYTES", "MAX_C3D_BYTES", "MAX_XML_BYTES", "MAX_XML_DEPTH", "MAX_XML_NUMBER",
     "check_input_file", "read_input_bytes", "check_xml_file",
 ]
@@ -41,6 +42,11 @@ _BOUND_TAGS = {"range", "constraint_weight", "time_range"}
 # elements that hold free text, never numbers
 _TEXT_TAGS = {"description", "comment", "comments", "notes", "name", "names", "authors", "publications",
               "credits", "label", "labels"}
+
+
+def an(what: str) -> str:
+    """``what`` with its indefinite article (``"a C3D file"``, ``"an IK tasks file"``)."""
+    return ("an " if what[:1].lower() in "aeio" or what[:2] in ("IK", "XML", "ID", "MAT") else "a ") + what
 
 
 def _kind_of(mode: int) -> str:
@@ -82,7 +88,7 @@ def check_input_file(path, what: str = "file", *, max_bytes: int | None = None) 
     except OSError as exc:
         raise InputFileError(p, f"{what} cannot be accessed ({exc.strerror or exc})") from None
     if stat.S_ISDIR(st.st_mode):
-        raise InputFileError(p, f"is a folder; expected a {what}")
+        raise InputFileError(p, f"is a folder; expected {an(what)}")
     if not stat.S_ISREG(st.st_mode):
         link = ""
         if p.is_symlink():
@@ -90,9 +96,9 @@ def check_input_file(path, what: str = "file", *, max_bytes: int | None = None) 
                 link = f" (a link to {os.path.realpath(p)})"
             except OSError:  # pragma: no cover - a broken link fails os.stat above
                 link = " (a symbolic link)"
-        raise InputFileError(p, f"is {_kind_of(st.st_mode)}{link}, not a regular file; expected a {what}")
+        raise InputFileError(p, f"is {_kind_of(st.st_mode)}{link}, not a regular file; expected {an(what)}")
     if st.st_size > limit:
-        raise InputFileError(p, f"is {st.st_size} bytes, more than the {limit}-byte limit for a {what} "
+        raise InputFileError(p, f"is {st.st_size} bytes, more than the {limit}-byte limit for {an(what)} "
                                 "(myoforce.io.files; docs/robustness.md)")
     return p, int(st.st_size)
 
@@ -113,7 +119,7 @@ def read_input_bytes(path, what: str = "file", *, max_bytes: int | None = None) 
         raise InputFileError(p, f"{what} cannot be read ({exc.strerror or exc})") from None
     try:
         if not stat.S_ISREG(os.fstat(fd).st_mode):
-            raise InputFileError(p, f"is not a regular file; expected a {what}")
+            raise InputFileError(p, f"is not a regular file; expected {an(what)}")
         chunks, total = [], 0
         while True:
             chunk = os.read(fd, min(1 << 20, limit + 1 - total))
@@ -122,7 +128,7 @@ def read_input_bytes(path, what: str = "file", *, max_bytes: int | None = None) 
             chunks.append(chunk)
             total += len(chunk)
             if total > limit:
-                raise InputFileError(p, f"holds more than the {limit}-byte limit for a {what}")
+                raise InputFileError(p, f"holds more than the {limit}-byte limit for {an(what)}")
     except OSError as exc:
         raise InputFileError(p, f"{what} cannot be read ({exc.strerror or exc})") from None
     finally:
@@ -185,7 +191,7 @@ def check_xml_file(path, what: str = "XML file", *, max_bytes: int | None = None
     data = read_input_bytes(path, what, max_bytes=limit)
     p = Path(path)
     if not data.strip():
-        raise InputFileError(p, f"is empty; expected a {what}")
+        raise InputFileError(p, f"is empty; expected {an(what)}")
     parser = xml.parsers.expat.ParserCreate()
     parser.SetParamEntityParsing(xml.parsers.expat.XML_PARAM_ENTITY_PARSING_NEVER)
     stack: list[tuple[str, int, list[str]]] = []
@@ -222,10 +228,10 @@ def check_xml_file(path, what: str = "XML file", *, max_bytes: int | None = None
     try:
         parser.Parse(data, True)
     except _Refused as exc:
-        raise InputFileError(p, f"refused as a {what}: {exc}") from None
+        raise InputFileError(p, f"refused as {an(what)}: {exc}") from None
     except xml.parsers.expat.ExpatError as exc:
         raise InputFileError(p, f"is not well-formed XML ({xml.parsers.expat.ErrorString(exc.code)}: line "
-                                f"{exc.lineno}, column {exc.offset}); expected a {what}") from None
+                                f"{exc.lineno}, column {exc.offset}); expected {an(what)}") from None
     except RecursionError:  # pragma: no cover - expat is iterative; kept as a last line of defence
-        raise InputFileError(p, f"is nested too deeply; expected a {what}") from None
+        raise InputFileError(p, f"is nested too deeply; expected {an(what)}") from None
     return data

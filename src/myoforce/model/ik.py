@@ -376,7 +376,8 @@ def inverse_kinematics(model, markers, *, tasks=None, lowpass: float | None = No
     labels = [c.getName() for c in coords]
     units = [m.coordinate(x).unit for x in labels]
     q_ts = TimeSeries(ts_used.time, q, labels, units, frame="opensim", name="coordinates")
-    err_ts = TimeSeries(ts_used.time, err, names, "m", frame="opensim", name="marker_errors")
+    err_ts = TimeSeries(ts_used.time, err, names, "m", frame="opensim", name="marker_errors",
+                        missing="marker not visible in that frame")
     check_coordinate_ranges(m, q_ts)
     step = ProvenanceStep("inverse_kinematics", {
         "engine": "opensim.InverseKinematicsSolver", "model": str(m.path), "markers": record["source"],
