@@ -54,6 +54,8 @@ MEMORY_LIMIT = 2 * 1024 ** 3          # peak RSS above this is "memory growth"
 ADDRESS_SPACE = 8 * 1024 ** 3         # RLIMIT_AS of a case: a runaway allocation fails there
 TYPED = {"MyoforceError", "InputDataError", "InputFileError", "ChannelError", "ModelError", "BackendConflictError",
          "PlateAssignmentError", "SolverError", "OutputError"}
+#: C3D parameters that calibrate analog channels: a value the reader accepts changes the analogs legitimately
+CALIBRATION = ("ANALOG:OFFSET", "ANALOG:SCALE", "ANALOG:GEN_SCALE")
 DUMP_MARKERS = ("Thrown at", "SimTK Exception thrown", "In Object", "Traceback (most recent call last)")
 PROBLEMS = ("signal", "hang", "memory", "untyped_error", "error_no_file", "error_multiline", "stderr_noise",
             "nonfinite_output", "silent_bad", "input_modified", "partial_output")
@@ -370,6 +372,10 @@ def api_problems(case, res, baseline) -> list:
         # a relabelled channel legitimately changes which channels are recognised as EMG
         series_keys = ("markers", "analogs", "series") if case["operator"] == "c_param_string" else \
             ("markers", "analogs", "emg", "series")
+        if case["operator"] == "c_param_value" and case["mutation"].startswith(CALIBRATION):
+            # a calibration within the format's range (ANALOG:OFFSET 32767, SCALE -1) is applied as the
+            # C3D format defines it: the reader cannot tell it from a real one (docs/robustness.md)
+            series_keys = tuple(k for k in series_keys if k not in ("analogs", "emg"))
         for key in series_keys:
             if key in summary or key in baseline:
                 why = _series_differ(summary.get(key), baseline.get(key))

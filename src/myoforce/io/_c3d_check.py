@@ -362,6 +362,9 @@ def check_layout(path: Path, header: bytes, params: dict, processor: int) -> Lay
     data_start = int(_first(params, "POINT", "DATA_START", hdr_start))
     if data_start < 0:
         data_start &= 0xFFFF
+    if (n_points or n_analogs) and hdr_start == 0:  # ezc3d reads the data from the header's block
+        raise InputFileError(path, "header data start block (word 9) is 0; expected the block after the parameter "
+                                   "section")
     if hdr_start and data_start != hdr_start:
         raise InputFileError(path, f"header data start block {hdr_start} disagrees with POINT:DATA_START {data_start}")
     param_end_block = header[0] + _param_blocks(path, header)

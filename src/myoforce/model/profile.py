@@ -130,11 +130,14 @@ def read_model_profile(model_path) -> ModelProfile:
     InputFileError
         The profile is not valid TOML, has an unknown section or key, or a value of the wrong type.
     """
+    from ..io.files import read_input_bytes
+
     path = profile_path(model_path)
-    if not path.is_file():
+    if not path.exists() and not path.is_symlink():
         return ModelProfile()
+    data = read_input_bytes(path, "model profile")  # a FIFO or a folder by that name is refused, not ignored
     try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
+        raw = tomllib.loads(data.decode("utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise InputFileError(path, f"not a valid model profile (TOML: {exc})") from None
     values: dict = {}

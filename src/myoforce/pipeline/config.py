@@ -227,12 +227,15 @@ def load_config(path, **overrides) -> RunConfig:
         The file is missing, is not valid TOML, has an unknown section or key (named, with the
         accepted ones), or a value of the wrong type.
     """
+    from ..io.files import read_input_bytes
+
     path = Path(path)
+    if not path.exists() and not path.is_symlink():
+        raise InputFileError(path, "configuration file not found")
+    data = read_input_bytes(path, "configuration file")  # a regular file of bounded size
     try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputFileError(path, "configuration file not found") from None
-    except tomllib.TOMLDecodeError as exc:
+        raw = tomllib.loads(data.decode("utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise InputFileError(path, f"not valid TOML ({exc})") from None
     values: dict[str, Any] = {}
     for key, value in raw.items():

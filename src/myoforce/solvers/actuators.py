@@ -108,6 +108,14 @@ def _float(path, elem, tag, default):
     return value
 
 
+def _spec(path, *fields) -> CoordinateActuatorSpec:
+    """A CoordinateActuatorSpec read from ``path``: its value checks name the file."""
+    try:
+        return CoordinateActuatorSpec(*fields)
+    except ValueError as exc:
+        raise InputFileError(path, str(exc)) from None
+
+
 def _axis(path, elem, tag):
     raw = _text(elem, tag)
     if raw is None:
@@ -192,7 +200,7 @@ def read_actuators_xml(
             coord = _text(elem, "coordinate")
             if not coord:
                 raise InputFileError(path, f"CoordinateActuator {name!r} has no <coordinate>")
-            out.append(CoordinateActuatorSpec(name, coord, fopt, lo, hi, 1.0, "reserve"))
+            out.append(_spec(path, name, coord, fopt, lo, hi, 1.0, "reserve"))
         elif elem.tag == "PointActuator":
             body = _text(elem, "body")
             if body != base_body:
@@ -200,13 +208,13 @@ def read_actuators_xml(
             if (_text(elem, "force_is_global", "false") or "").lower() != "true":
                 raise InputFileError(path, f"PointActuator {name!r}: only force_is_global=true is supported")
             ax, sign = _axis(path, elem, "direction")
-            out.append(CoordinateActuatorSpec(name, tr[ax], fopt, lo, hi, sign, "residual"))
+            out.append(_spec(path, name, tr[ax], fopt, lo, hi, sign, "residual"))
         elif elem.tag == "TorqueActuator":
             body = _text(elem, "bodyA")
             if body != base_body:
                 raise InputFileError(path, f"TorqueActuator {name!r} acts on body {body!r}, expected the base body {base_body!r}")
             ax, sign = _axis(path, elem, "axis")
-            out.append(CoordinateActuatorSpec(name, rot[ax], fopt, lo, hi, sign, "residual"))
+            out.append(_spec(path, name, rot[ax], fopt, lo, hi, sign, "residual"))
         else:
             raise InputFileError(
                 path,
