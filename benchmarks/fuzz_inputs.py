@@ -287,6 +287,8 @@ def output_problems(out: Path) -> list[str]:
     return found
 
 
+INCOMPLETE = 3  # myoforce.cli.status.INCOMPLETE
+INCOMPLETE_LINE = re.compile(r"^myoforce \S+(?: \S+)?: incomplete: .+$")
 ERROR_LINE = re.compile(r"^myoforce (\S+(?: \S+)?): (internal )?error: (.*) \((\w+)\)(; this is a bug.*)?$")
 
 
@@ -304,7 +306,19 @@ def classify(case: dict, res: dict, mutated_name: str, baseline: dict | None, fo
     # warnings: "myoforce <command>: warning: ..." (and "warning: ..." as some commands print a solver's
     # summary); anything else (a traceback, a native library's log) is noise
     others = [ln for ln in lines if ln not in errors and not re.match(r"^(myoforce \S+(?: \S+)?: )?warning: ", ln)]
-    if rc > 0 and not res["timed_out"]:
+    incomplete = [ln for ln in lines if INCOMPLETE_LINE.match(ln)]
+    if rc == INCOMPLETE and not res["timed_out"]:
+        # outputs written but work left undone (a failed frame is reported, not dropped): the reason
+        # is the last stderr line; the outputs must be as finite as an exit-0 run's
+        if errors or len(incomplete) != 1 or lines[-1] != incomplete[0]:
+            problems.append(("untyped_error", f"exit 3 without one final 'incomplete:' line; stderr ends "
+                                              f"{res['stderr'][-300:]!r}"))
+        others = [ln for ln in others if ln not in incomplete]
+        if others:
+            problems.append(("stderr_noise", others[0][:200]))
+        for why in output_problems(folder / "out"):
+            problems.append(("nonfinite_output", why))
+    elif rc > 0 and not res["timed_out"]:
         if len(errors) != 1:
             problems.append(("error_multiline" if len(errors) > 1 else "untyped_error",
                              f"{len(errors)} error lines; stderr ends {res['stderr'][-300:]!r}"))
@@ -372,7 +386,7 @@ def api_problems(case, res, baseline) -> list:
         # a relabelled channel legitimately changes which channels are recognised as EMG
         series_keys = ("markers", "analogs", "series") if case["operator"] == "c_param_string" else \
             ("markers", "analogs", "emg", "series")
-        if case["operator"] == "c_param_value" and case["mutation"].startswith(CALIBRATION):
+        if case["operator"] == "c_param_value" and case.get("mutation", "").startswith(CALIBRATION):
             # a calibration within the format's range (ANALOG:OFFSET 32767, SCALE -1) is applied as the
             # C3D format defines it: the reader cannot tell it from a real one (docs/robustness.md)
             series_keys = tuple(k for k in series_keys if k not in ("analogs", "emg"))
@@ -500,7 +514,8 @@ def baseline_runs(tlist, data, cache, root, env) -> tuple[dict, list]:
             argv = [a.format(**names) if "{" in a else a for a in t.argv]
             res = run_process(argv, folder, t.timeout * 2, env)
             bad = output_problems(folder / "out")
-            if res["returncode"] != 0 or bad:
+            # exit 3: the valid trial has frames a method leaves unsolved (reported): still a baseline
+            if res["returncode"] not in (0, INCOMPLETE) or bad:
                 failures.append(f"{t.name} {names}: exit {res['returncode']} {bad} {res['stderr'][-400:]!r}")
             elif t.argv[0] == sys.executable:
                 summaries[(t.name, names["file"])] = json.loads(res["stdout"].strip().splitlines()[-1])
@@ -533,8 +548,9 @@ def summarize(results, seconds, args, tlist, baseline_failures, demo) -> tuple[s
     for r in results:
         for kind in {p[0] for p in r["problems"]}:
             counts[kind] += 1
-    n_err = sum(1 for r in results if r["returncode"] > 0 and not r["problems"])
+    n_err = sum(1 for r in results if r["returncode"] > 0 and r["returncode"] != INCOMPLETE and not r["problems"])
     n_ok = sum(1 for r in results if r["returncode"] == 0 and not r["problems"])
+    n_incomplete = sum(1 for r in results if r["returncode"] == INCOMPLETE and not r["problems"])
     lines = [f"fuzz_inputs: {len(results)} cases, seed {args.seed}, {len(tlist)} targets, "
              f"{seconds:.0f} s ({args.jobs} jobs)"]
     if baseline_failures:
@@ -545,6 +561,7 @@ def summarize(results, seconds, args, tlist, baseline_failures, demo) -> tuple[s
         lines.append(f"  {LABELS[k]:<40s} {counts[k]}")
     lines.append(f"  {'typed one-line errors (ok)':<40s} {n_err}")
     lines.append(f"  {'exit 0 with finite outputs (ok)':<40s} {n_ok}")
+    lines.append(f"  {'exit 3, incomplete, reported (ok)':<40s} {n_incomplete}")
     lines.append(f"  {'inputs unchanged':<40s} {'yes' if counts['input_modified'] == 0 else 'NO'}")
     lines.append(f"  {'no partial output after a failure':<40s} {'yes' if counts['partial_output'] == 0 else 'NO'}")
     per = {}

@@ -65,6 +65,15 @@ def test_checks_detect_each_problem(tmp_path):
     (tmp_path / "out" / "s.json").write_text('{"a": Infinity}')
     assert kinds(dict(base, returncode=0, stderr="")) == {"nonfinite_output"}
     (tmp_path / "out" / "s.json").unlink()
+    # exit 3 (incomplete, myoforce.cli.status): outputs written, the reason the last stderr line
+    last = "myoforce solve: incomplete: 1 of 126 frames unsolved (--max-failed-frames 0)\n"
+    (tmp_path / "out" / "forces.sto").write_text("t\nendheader\ntime\ta\n0\t1\n")
+    assert kinds(dict(base, returncode=3, stderr="myoforce solve: warning: x\n" + last)) == set()
+    assert kinds(dict(base, returncode=3, stderr=last + "myoforce solve: warning: x\n")) == {"untyped_error"}
+    assert kinds(dict(base, returncode=3, stderr="")) == {"untyped_error"}
+    (tmp_path / "out" / "forces.sto").write_text("t\nendheader\ntime\ta\n0\tinf\n")
+    assert kinds(dict(base, returncode=3, stderr=last)) == {"nonfinite_output"}
+    (tmp_path / "out" / "forces.sto").unlink()
     (tmp_path / "in.sto").write_text("changed")
     assert kinds(ok) == {"input_modified"}
 
