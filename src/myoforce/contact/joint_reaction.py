@@ -287,17 +287,15 @@ def _check_covers(name: str, span: tuple[float, float], time: np.ndarray, source
 
 def _check_inputs(kin: Kinematics, forces, external_loads, grf, actuators) -> None:
     """The entry checks of :func:`joint_reaction_forces` (docs/robustness.md): the kinematics and
-    an in-memory forces table hold a sane time grid and no NaN, a GRF table no NaN force, and every
-    XML file handed to OpenSim passes :func:`myoforce.model.osim.check_opensim_xml`."""
-    from ..model.external_loads import check_grf_table
-
+    an in-memory forces table hold a sane time grid and no NaN, a GRF table a sane grid and no
+    infinite or implausible value (its NaN: :func:`myoforce.model.external_loads.prepare_external_loads`),
+    and every XML file handed to OpenSim passes :func:`myoforce.model.osim.check_opensim_xml`."""
     check_kinematics(kin)
     if isinstance(forces, TimeSeries):
         check_series(forces, forces.name or "forces TimeSeries", what="column")
     for loads in (external_loads, grf):
         if isinstance(loads, TimeSeries):
             check_series(loads, loads.name or "GRF TimeSeries", allow_nan=True, what="column")
-            check_grf_table(loads, loads.name or "GRF TimeSeries", from_file=False)
     if isinstance(external_loads, (str, Path)) and Path(external_loads).suffix.lower() == ".xml":
         check_opensim_xml(external_loads, "ExternalLoads XML")
     if actuators is not None:

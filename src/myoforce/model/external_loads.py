@@ -141,18 +141,19 @@ def read_storage(path) -> TimeSeries:
     return ts
 
 
-def check_grf_table(ts: TimeSeries, source, *, from_file: bool = True) -> None:
-    """Raise unless every force (N) and torque (N*m) sample of a GRF table is a number: a force
-    cannot be interpolated across a gap the way a centre of pressure is (docs/robustness.md).
+def check_grf_table(ts: TimeSeries, source, *, from_file: bool = True, allow_nan: bool = False) -> None:
+    """Raise unless every force (N) and torque (N*m) sample of a GRF table is a plausible number: a
+    force cannot be interpolated across a gap the way a centre of pressure is (docs/robustness.md).
 
     ``source`` names the file (InputFileError) or, with ``from_file=False``, the series
-    (InputDataError)."""
+    (InputDataError). ``allow_nan``: NaN passes (the in-memory data of an ExternalLoads XML, whose
+    gaps :func:`fill_grf_gaps` repairs with a warning); infinite and implausible values do not."""
     from ..data.limits import check_values
 
     cols = [j for j, u in enumerate(ts.units) if u in ("N", "N*m")]
     if cols:
         check_values(np.asarray(ts.values)[:, cols], [ts.labels[j] for j in cols], [ts.units[j] for j in cols],
-                     source, time=ts.time, allow_nan=False, from_file=from_file)
+                     source, time=ts.time, allow_nan=allow_nan, from_file=from_file)
 
 
 def plates_from_mot(grf, *, threshold: float = 20.0) -> list[PlateLoad]:
@@ -648,7 +649,7 @@ def _xml_datafile(xml: Path) -> Path:
 
 def _grf_table(grf) -> tuple[TimeSeries, str]:
     if isinstance(grf, TimeSeries):
-        return grf, _checked_table(grf)
+        return grf, _checked_table(grf, allow_nan=True)  # its NaN gaps: fill_grf_gaps (warned)
     if not isinstance(grf, (str, Path)):
         raise TypeError(f"the GRF of an ExternalLoads XML must be a GRF table (.mot/.sto path or TimeSeries), "
                         f"got {type(grf).__name__}")
@@ -658,14 +659,14 @@ def _grf_table(grf) -> tuple[TimeSeries, str]:
     return read_storage(p), str(p)
 
 
-def _checked_table(ts: TimeSeries) -> str:
+def _checked_table(ts: TimeSeries, *, allow_nan: bool = False) -> str:
     """The name of an in-memory GRF table after the checks a GRF file gets from :func:`read_storage`
-    (time grid, no NaN force or torque; InputDataError naming the series)."""
+    (time grid, no NaN force or torque unless ``allow_nan``; InputDataError naming the series)."""
     from ..data.limits import check_time_grid
 
     name = ts.name or "GRF TimeSeries"
     check_time_grid(ts.time, name, from_file=False)
-    check_grf_table(ts, name, from_file=False)
+    check_grf_table(ts, name, from_file=False, allow_nan=allow_nan)
     return name
 
 

@@ -52,7 +52,9 @@ from ..data.kinematics import JointMoments, Kinematics
 from ..data.muscles import MusculotendonGeometry
 from ..data.timeseries import TimeSeries
 from ..data.trial import Trial
+from ..data.limits import DEFAULT_PLAUSIBLE_MAGNITUDE, check_rate
 from ..errors import ChannelError, DataQualityWarning, InputFileError, ModelError
+from ..io.files import read_input_bytes
 from ..solvers.emg_driven import (
     CHANNEL_JOIN,
     CalibrationReport,
@@ -438,8 +440,8 @@ def _read_mapping(mapping) -> dict | None:
         return None if mapping is None else dict(mapping)
     path = Path(mapping)
     try:
-        payload = json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError) as exc:
+        payload = json.loads(read_input_bytes(path, "channel mapping (JSON)"))  # regular, bounded
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise InputFileError(path, f"cannot read the channel mapping: {exc}") from None
     if not isinstance(payload, dict) or not all(isinstance(k, str) and isinstance(v, str) for k, v in payload.items()):
         raise InputFileError(path, "expected a JSON object {model muscle: EMG channel}")
@@ -598,14 +600,37 @@ def read_parameters(path) -> EMGDrivenParameters:
         The file cannot be read or is not an EMG-driven parameter file.
     """
     p = Path(path)
+    data = read_input_bytes(p, "EMG-driven parameter file")  # a regular file of bounded size
+
+    def non_finite(token):  # write_parameters never writes NaN or Infinity (JSON has neither)
+        raise InputFileError(p, f"EMG-driven parameters hold the non-finite number {token}")
+
     try:
-        payload = json.loads(p.read_text())
-    except (OSError, json.JSONDecodeError) as exc:
+        payload = json.loads(data, parse_constant=non_finite)
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise InputFileError(p, f"cannot read EMG-driven parameters: {exc}") from None
     try:
-        return EMGDrivenParameters.from_payload(payload)
-    except ValueError as exc:
+        params = EMGDrivenParameters.from_payload(payload)
+    except (ValueError, TypeError, AttributeError) as exc:  # a wrong type or shape of an entry
         raise InputFileError(p, str(exc)) from None
+    _check_magnitudes(p, params)
+    return params
+
+
+def _check_magnitudes(path: Path, params: EMGDrivenParameters) -> None:
+    """InputFileError naming ``path`` unless every per-muscle parameter is within the plausible
+    magnitude of myoforce.data.limits (1e12: a corrupt 1e308 turned the prediction into NaN) and the
+    EMG rate is a sampling rate."""
+    for f in dataclasses.fields(params):
+        v = getattr(params, f.name)
+        if not isinstance(v, np.ndarray):
+            continue
+        k, v = f.name, v.astype(float)
+        bad = np.flatnonzero(~(np.abs(v) <= DEFAULT_PLAUSIBLE_MAGNITUDE))
+        if bad.size:
+            raise InputFileError(path, f"EMG-driven parameters: {k}[{int(bad[0])}] = {float(v.flat[bad[0]])!r} is "
+                                       f"beyond the plausible magnitude {DEFAULT_PLAUSIBLE_MAGNITUDE:g}")
+    check_rate(params.emg_rate, path, "EMG-driven parameters: emg_rate")
 
 
 def _forward_shank(model, prepared: PreparedTrial, prediction: EMGDrivenPrediction, params: EMGDrivenParameters):
