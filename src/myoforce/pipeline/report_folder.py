@@ -41,6 +41,7 @@ import numpy as np
 
 from ..data import Events, JointMoments, ProvenanceStep, TimeSeries, Trial
 from ..errors import InputFileError
+from ..io.files import read_input_bytes
 from .config import GRAVITY, RunConfig
 
 __all__ = ["FolderFiles", "discover", "run_report", "read_solution_folder", "read_contact_loads"]
@@ -70,6 +71,15 @@ class FolderFiles:
                 "emg": s(self.emg), "marker_errors": s(self.marker_errors), "contact": s(self.contact),
                 "solutions": [str(p) for p in self.solutions], "metrics": s(self.metrics),
                 "ignored": [{"file": f, "why": w} for f, w in self.ignored]}
+
+
+def _read_json(path: Path):
+    """The JSON content of an output file read back (regular file, bounded size); InputFileError
+    naming it when it is not JSON."""
+    try:
+        return json.loads(read_input_bytes(path, "JSON file"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise InputFileError(path, f"cannot read ({exc})") from None
 
 
 def _kind(path: Path) -> tuple[str | None, str]:
@@ -172,10 +182,7 @@ def read_solution_folder(folder, *, model=None):
     from ..solvers.solution import MuscleSolution
 
     d = Path(folder)
-    try:
-        info = json.loads((d / "solution.json").read_text(encoding="utf-8"))
-    except (OSError, json.JSONDecodeError) as exc:
-        raise InputFileError(d / "solution.json", f"cannot read ({exc})") from None
+    info = _read_json(d / "solution.json")
     act = read_sto(d / "activations.sto", rotational=())
     frc = read_sto(d / "forces.sto", rotational=())
     actuators = {a for v in (info.get("problem") or {}).get("actuators", {}).values() for a in v}
@@ -311,7 +318,7 @@ def run_report(folder, *, out=None, model=None, trial=None, grf=None, external_l
     if out.suffix.lower() not in (".html", ".htm"):
         raise ValueError(f"{out}: the report is an .html file")
     metrics_out = out.with_name(out.stem + "_metrics.json")
-    run_metrics = json.loads(files.metrics.read_text(encoding="utf-8")) if files.metrics else {}
+    run_metrics = _read_json(files.metrics) if files.metrics else {}
     steps = [ProvenanceStep("report_folder", files.as_dict())]
     notes: list[str] = []
     model_path = _model_path(model, files, run_metrics)

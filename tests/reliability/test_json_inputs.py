@@ -1,7 +1,8 @@
-"""A corrupted EMG-driven parameter file (``myoforce emg-driven predict --params``) is refused at
-load, naming the file: the fuzz run of issue 12 (seed 1, cases 1228 and 1344) found a NaN and a
-string in place of a number passing the loader and failing later as an untyped ValueError that
-named no file."""
+"""JSON inputs: a corrupted EMG-driven parameter file (``myoforce emg-driven predict --params``)
+is refused at load, naming the file — the fuzz run of issue 12 (seed 1, cases 1228 and 1344) found
+a NaN and a string in place of a number passing the loader and failing later as an untyped
+ValueError that named no file — and a solve folder's solution.json read back by ``myoforce
+report`` names itself when it is not JSON."""
 
 from __future__ import annotations
 
@@ -67,3 +68,13 @@ def test_a_fifo_is_refused_not_read(tmp_path):
     os.mkfifo(p)
     with pytest.raises(InputFileError, match="named pipe"):
         read_parameters(p)
+
+
+def test_report_folder_solution_json_not_json_names_the_file(tmp_path):
+    """``myoforce report DIR`` reads a solve folder's solution.json back: garbage in it is one typed
+    error naming that file (it was a JSONDecodeError naming nothing for metrics.json)."""
+    from myoforce.pipeline.report_folder import read_solution_folder
+
+    (tmp_path / "solution.json").write_bytes(b"\xff{not json")
+    with pytest.raises(InputFileError, match="solution.json: cannot read"):
+        read_solution_folder(tmp_path)
