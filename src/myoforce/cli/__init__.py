@@ -33,6 +33,7 @@ _COMMANDS = {
     "demo": "myoforce.cli.demo",
     "report": "myoforce.cli.report",
     "emg-driven": "myoforce.cli.emg_driven",
+    "calibrate-mt": "myoforce.cli.calibrate_mt",
 }
 
 

@@ -384,6 +384,8 @@ def scale_mt_parameters_modenese(
     l_ts = p.tendon_slack_length.copy()
     diag = {k: np.full(p.n_muscles, np.nan) for k in ("n_poses", "rms_residual", "min_normalized_fiber_length",
                                                        "max_normalized_fiber_length")}
+    cs = tgt_eval.model.getCoordinateSet()
+    tgt_coordinates = {cs.get(i).getName() for i in range(cs.getSize())}
     for k_idx, members in groups.items():
         if not k_idx:
             raise ModelError(f"{label}: muscles {[p.names[i] for i in members]} span no free coordinate")
@@ -391,7 +393,12 @@ def scale_mt_parameters_modenese(
         ts = TimeSeries(np.arange(q.shape[0], dtype=float), q, names, units, name="range-of-motion grid")
         muscle_names = [p.names[i] for i in members]
         l_ref = ref_eval.lengths(ts, muscles=muscle_names).values
-        l_tgt = tgt_eval.lengths(ts, muscles=muscle_names).values
+        # a target without some of the reference's coordinates (an armless subject model of a
+        # full-body generic one) is fine as long as it has every coordinate these muscles span
+        absent = [names[k] for k in k_idx if names[k] not in tgt_coordinates]
+        if absent:
+            raise ModelError(f"{tgt_eval.label}: lacks coordinates {absent} spanned by muscles {muscle_names}")
+        l_tgt = tgt_eval.lengths(ts.select([n for n in names if n in tgt_coordinates]), muscles=muscle_names).values
         for j, i in enumerate(members):
             lo, lt, d = modenese_least_squares(l_ref[:, j], l_tgt[:, j], p.optimal_fiber_length[i],
                                                p.tendon_slack_length[i], p.pennation_angle_at_optimal[i])

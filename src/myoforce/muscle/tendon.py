@@ -316,8 +316,10 @@ def normalized_fiber_force(activation, normalized_fiber_length, normalized_fiber
 
 def _params(like, optimal_fiber_length, tendon_slack_length, pennation_angle_at_optimal,
             max_contraction_velocity):
+    symbolic_lopt = m.is_symbolic(optimal_fiber_length)  # calibrated l_opt: a CasADi row like ``like``
     return (m.param(optimal_fiber_length, like), m.param(tendon_slack_length, like),
-            m.param(fiber_width(optimal_fiber_length, pennation_angle_at_optimal), like),
+            m.param(fiber_width(optimal_fiber_length, pennation_angle_at_optimal,
+                                like if symbolic_lopt else None), like),
             m.param(max_contraction_velocity, like))
 
 

@@ -41,4 +41,9 @@ __all__ += [
     "InitialGuess", "IpoptSettings", "MuscleRedundancyOCP", "ParameterSpec", "PhaseData",
     "OptimalControlSolution", "PhaseSolution", "build_solution",
 ]
+from .calibration import (CalibrationResult, CalibrationSettings, CalibrationTrial, TrackingResult,
+                          calibrate_musculotendon, track_trials)
+
+__all__ += ["CalibrationSettings", "CalibrationTrial", "CalibrationResult", "TrackingResult",
+            "calibrate_musculotendon", "track_trials"]
 # --- end of the muscle-redundancy block

@@ -175,7 +175,10 @@ def by_groups(groups, func, *matrices):
 
 
 def _subset(params: dict, cols):
-    return {k: np.asarray(v)[list(cols)] for k, v in params.items()}
+    """The parameters of columns ``cols``: NumPy vectors, or CasADi rows (1, n_muscles) of a
+    calibration's symbolic lengths."""
+    cols = list(cols)
+    return {k: (v[:, cols] if is_casadi(v) else np.asarray(v)[cols]) for k, v in params.items()}
 
 
 def rigid_tendon_strength(groups, lengths, velocities, *, max_isometric_force, optimal_fiber_length,

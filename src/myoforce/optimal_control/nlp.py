@@ -163,11 +163,19 @@ def _point_functions(ca, ocp: MuscleRedundancyOCP):
                                         [activation_derivative(ocp.activation_groups, a.T, u.T).T])
     if ocp.tendon == "elastic":
         ft, dft, a, lmt, vmt = col("ft"), col("dft"), col("a"), col("lmt"), col("vmt")
-        mt = dict(optimal_fiber_length=ocp.optimal_fiber_length, tendon_slack_length=ocp.tendon_slack_length,
+        inputs = [ft, dft, a, lmt, vmt]
+        if ocp.mt_calibration is not None:
+            # calibrated l_opt and l_TS are inputs of the per-point function (repeated over points)
+            lopt, lts = col("lopt"), col("lts")
+            inputs += [lopt, lts]
+            lopt_v, lts_v = lopt.T, lts.T
+        else:
+            lopt_v, lts_v = ocp.optimal_fiber_length, ocp.tendon_slack_length
+        mt = dict(optimal_fiber_length=lopt_v, tendon_slack_length=lts_v,
                   pennation_angle_at_optimal=ocp.pennation_angle_at_optimal,
                   max_contraction_velocity=ocp.max_contraction_velocity)
         res = tendon_equilibrium_residual(ocp.curve_groups, ft.T, dft.T, a.T, lmt.T, vmt.T, **mt).T
-        out["equilibrium"] = ca.Function("tendon_equilibrium", [ft, dft, a, lmt, vmt], [res])
+        out["equilibrium"] = ca.Function("tendon_equilibrium", inputs, [res])
     return out
 
 
@@ -187,6 +195,11 @@ def _transcribe(ocp: MuscleRedundancyOCP, *, relaxed: bool):
                             [[q.upper] for q in ocp.parameters], [[q.guess] for q in ocp.parameters],
                             transpose=False)
     J = 0
+    mtc = ocp.mt_calibration
+    if mtc is not None:
+        lopt_col, lts_col = mtc.symbolic_lengths(ca, ocp, params)
+        b.constraint("mt_feasibility", mtc.feasibility(ocp, lopt_col, lts_col), 0.0, np.inf)
+        J = J + mtc.similarity_penalty(ocp, params)
     for ph in ocp.phases:
         mesh = ph.mesh
         n_g, n_mesh, n_a = mesh.n_grid, mesh.n_intervals + 1, ph.actuators.n_actuators
@@ -223,8 +236,10 @@ def _transcribe(ocp: MuscleRedundancyOCP, *, relaxed: bool):
             Wg = b.variable(tag + "tendon_controls", n_g, n_m, -1.0, 1.0, g0.tendon_force_derivatives)
             dft = TENDON_FORCE_DERIVATIVE_SCALE * Wg
             b.constraint(tag + "tendon_defects", defects(mesh, FT.T, dft.T))
-            b.constraint(tag + "tendon_equilibrium", funcs["equilibrium"].map(n_g)(
-                FT, dft, A, ca.DM(ph.lengths.T), ca.DM(ph.velocities.T)))
+            eq_in = [FT, dft, A, ca.DM(ph.lengths.T), ca.DM(ph.velocities.T)]
+            if mtc is not None:
+                eq_in += [ca.repmat(lopt_col, 1, n_g), ca.repmat(lts_col, 1, n_g)]
+            b.constraint(tag + "tendon_equilibrium", funcs["equilibrium"].map(n_g)(*eq_in))
             F = FT * ca.repmat(ca.DM(fmax), 1, n_g)
         else:
             Wg = None
@@ -238,14 +253,39 @@ def _transcribe(ocp: MuscleRedundancyOCP, *, relaxed: bool):
                 M = M + ca.mtimes(ca.sparsify(S), Cg)
             inv_scale = ca.repmat(ca.DM(1.0 / ph.moment_scale), 1, n_g)
             residual = (M - ca.DM(ph.generalized_forces.T)) * inv_scale
-            if relaxed:
+            tracked = ph.moment_bounds is not None
+            if tracked and w.moment_tracking > 0:
+                L_track = w.moment_tracking * ca.sum1(residual * residual)
+            else:
+                L_track = None
+            if tracked:
+                bound = np.asarray(ph.moment_bounds, dtype=float) / ph.moment_scale
+                finite = [k for k in range(n_c) if np.isfinite(bound[k])]
+                if finite:
+                    rows = residual[finite, :]
+                    if relaxed:
+                        Sp = b.variable(tag + "slack_plus", n_g, len(finite), 0.0, np.inf, 0.0)
+                        Sm = b.variable(tag + "slack_minus", n_g, len(finite), 0.0, np.inf, 0.0)
+                        rows = rows + Sp - Sm
+                        J = J + ocp.ipopt.relaxation_penalty * (ca.sum1(ca.sum2(Sp)) + ca.sum1(ca.sum2(Sm)))
+                    lim = np.repeat(bound[finite][:, None], n_g, axis=1).reshape(-1, order="F")
+                    b.constraint(tag + "moments", rows, -lim, lim)
+            elif relaxed:
                 Sp = b.variable(tag + "slack_plus", n_g, n_c, 0.0, np.inf, 0.0)
                 Sm = b.variable(tag + "slack_minus", n_g, n_c, 0.0, np.inf, 0.0)
                 residual = residual + Sp - Sm
                 J = J + ocp.ipopt.relaxation_penalty * (ca.sum1(ca.sum2(Sp)) + ca.sum1(ca.sum2(Sm)))
-            b.constraint(tag + "moments", residual)
+            if not tracked:
+                b.constraint(tag + "moments", residual)
+        else:
+            L_track = None
         # integrand at every collocation point, a row (1, n_g)
-        L = ca.sum1(_power(Eg, p_exp))
+        if w.effort is None:
+            L = ca.sum1(_power(Eg, p_exp))
+        else:
+            L = ca.sum1(_power(Eg, p_exp) * ca.repmat(ca.DM(np.asarray(w.effort, dtype=float)), 1, n_g))
+        if L_track is not None:
+            L = L + L_track
         if n_a:
             L = L + w.actuator * ca.sum1(_power(Cg, p_exp))
         if ocp.emg_muscles and w.emg > 0:

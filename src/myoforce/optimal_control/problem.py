@@ -118,6 +118,11 @@ class PhaseData:
         Envelopes of the problem's EMG muscles (``MuscleRedundancyOCP.emg_muscles``).
     active_strength, passive_force : ndarray of shape (n_grid, n_muscles), N, optional
         Rigid tendon only: F = a * active_strength + passive_force.
+    moment_bounds : ndarray of shape (n_coordinates,), N*m or N, optional
+        None (default): the generalized forces are met exactly at every point. Otherwise
+        |muscles + actuators - tau| <= bound at every point (infinite: no bound), and the
+        generalized forces are *tracked* by the cost term ``CostWeights.moment_tracking``
+        (the torque tracking of a calibration or a tracking simulation).
     """
 
     name: str
@@ -134,6 +139,7 @@ class PhaseData:
     emg: np.ndarray | None = None
     active_strength: np.ndarray | None = None
     passive_force: np.ndarray | None = None
+    moment_bounds: np.ndarray | None = None
 
     def __post_init__(self):
         n_g = self.mesh.n_grid
@@ -148,6 +154,12 @@ class PhaseData:
         if np.any(scale <= 0):
             raise ValueError("moment_scale must be > 0")
         object.__setattr__(self, "moment_scale", scale)
+        if self.moment_bounds is not None:
+            mb = np.array(self.moment_bounds, dtype=float, copy=True)
+            if mb.shape != (n_c,) or np.any(np.isnan(mb)) or np.any(mb < 0):
+                raise ValueError(f"moment_bounds must be {n_c} values >= 0 (inf allowed), got {mb!r}")
+            mb.setflags(write=False)
+            object.__setattr__(self, "moment_bounds", mb)
 
     @property
     def n_grid(self) -> int:
@@ -185,12 +197,20 @@ class CostWeights:
         w_emg of the EMG tracking term (Moco's MocoInverse EMG example: 50).
     tendon_force_derivative : float
         w_dF, regularization of the elastic-tendon control.
+    effort : tuple of float, optional
+        Per-muscle weights of the excitation effort sum u^p (default: 1 for every muscle). A
+        calibration weighs the EMG-tracked muscles less (their excitations follow their EMG).
+    moment_tracking : float
+        w_tau of the torque tracking term w_tau sum_c ((M_c - tau_c) / moment_scale_c)^2, in phases
+        with ``moment_bounds`` (elsewhere the generalized forces are constraints).
     """
 
     exponent: float = 2.0
     actuator: float = 1.0
     emg: float = 0.0
     tendon_force_derivative: float = 1e-3
+    moment_tracking: float = 0.0
+    effort: tuple | None = None
 
 
 @dataclass(frozen=True)
@@ -241,6 +261,9 @@ class MuscleRedundancyOCP:
         False leaves the initial activation free (MocoInverse's default), which lets activations
         start high at no cost.
     ipopt : IpoptSettings
+    mt_calibration : MTCalibration, optional
+        Optimal fiber and tendon slack lengths of some muscles as parameters
+        (:mod:`.calibration`): elastic tendon only.
     """
 
     muscles: tuple[str, ...]
@@ -262,10 +285,17 @@ class MuscleRedundancyOCP:
     interpolate_control_midpoints: bool = False
     steady_initial_activation: bool = True
     ipopt: IpoptSettings = field(default_factory=IpoptSettings)
+    mt_calibration: object | None = None
 
     def __post_init__(self):
         if self.tendon not in TENDON_MODELS:
             raise ValueError(f"tendon must be one of {TENDON_MODELS}, got {self.tendon!r}")
+        if self.cost.effort is not None and len(self.cost.effort) != len(self.muscles):
+            raise ValueError(f"cost.effort needs one weight per muscle ({len(self.muscles)}), got {len(self.cost.effort)}")
+        if self.mt_calibration is not None:
+            if self.tendon != "elastic":
+                raise ValueError("musculotendon calibration needs tendon='elastic'")
+            self.mt_calibration.check(self)
         if len(self.emg_scale) != len(self.emg_muscles):
             raise ValueError("emg_scale needs one entry per EMG muscle")
         names = {p.name for p in self.parameters}
@@ -287,6 +317,15 @@ class MuscleRedundancyOCP:
     @property
     def activation_dynamics(self) -> bool:
         return self.activation_groups is not None
+
+    def musculotendon_lengths(self, parameter_values=None):
+        """(optimal fiber lengths, tendon slack lengths), m, shape (n_muscles,) each: the model's,
+        or with ``parameter_values`` (in the order of ``parameters``) those of the calibration."""
+        lopt = np.asarray(self.optimal_fiber_length, dtype=float)
+        lts = np.asarray(self.tendon_slack_length, dtype=float)
+        if self.mt_calibration is None or parameter_values is None:
+            return lopt, lts
+        return self.mt_calibration.lengths(self, np.asarray(parameter_values, dtype=float).reshape(-1))
 
     def parameter_index(self, name: str) -> int:
         for i, p in enumerate(self.parameters):

@@ -58,6 +58,9 @@ class PhaseSolution:
         Every constraint at the point (and the defects of its intervals) within tolerance.
     integrand : ndarray of shape (n_grid,)
         The cost integrand at each point (effort + tracking terms).
+    moment_bounds : ndarray of shape (n_coordinates,) or None, N*m or N
+        Torque tracking: the allowed |moment_violation| (None: the generalized forces are
+        constraints). A point fails where the violation exceeds bound + tolerance.
     """
 
     name: str
@@ -80,6 +83,7 @@ class PhaseSolution:
     defect_violation: Mapping[str, np.ndarray]
     point_success: np.ndarray
     integrand: np.ndarray
+    moment_bounds: np.ndarray | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -146,8 +150,10 @@ class OptimalControlSolution:
         out = []
         for ph in self.phases:
             rows = []
-            for j, c in zip(*np.nonzero(np.abs(ph.moment_violation) > mt)):
-                rows.append((abs(ph.moment_violation[j, c]) / mt, dict(
+            bound = 0.0 if ph.moment_bounds is None else np.asarray(ph.moment_bounds, dtype=float)[None, :]
+            excess = np.abs(ph.moment_violation) - bound
+            for j, c in zip(*np.nonzero(excess > mt)):
+                rows.append((excess[j, c] / mt, dict(
                     phase=ph.name, point=int(j), time=float(ph.time[j]), kind="generalized force",
                     name=ph.coordinates[c], value=float(ph.moment_violation[j, c]), unit=ph.coordinate_units[c])))
             if ph.equilibrium_violation is not None:
@@ -187,7 +193,8 @@ def _phase_solution(ocp: MuscleRedundancyOCP, ph: PhaseData, variables: Mapping[
     else:
         c = np.zeros((mesh.n_grid, 0))
     fmax = np.asarray(ocp.max_isometric_force, dtype=float)
-    mt = dict(optimal_fiber_length=ocp.optimal_fiber_length, tendon_slack_length=ocp.tendon_slack_length,
+    lopt, lts = ocp.musculotendon_lengths(parameters if ocp.mt_calibration is not None else None)
+    mt = dict(optimal_fiber_length=lopt, tendon_slack_length=lts,
               pennation_angle_at_optimal=ocp.pennation_angle_at_optimal,
               max_contraction_velocity=ocp.max_contraction_velocity)
     defect = {}
@@ -207,7 +214,8 @@ def _phase_solution(ocp: MuscleRedundancyOCP, ph: PhaseData, variables: Mapping[
     act_gf = c @ (ph.actuators.optimal_force[:, None] * ph.actuators.coordinate_map) if n_a else \
         np.zeros_like(ph.generalized_forces)
     viol = ph.generalized_forces - np.einsum("gmc,gm->gc", ph.moment_arms, forces) - act_gf
-    ok = np.all(np.abs(viol) <= moment_tolerance, axis=1)
+    bound = np.zeros(viol.shape[1]) if ph.moment_bounds is None else np.asarray(ph.moment_bounds, dtype=float)
+    ok = np.all(np.abs(viol) <= moment_tolerance + bound, axis=1)
     if eqv is not None:
         ok &= np.all(np.abs(eqv) <= dynamics_tolerance, axis=1)
     n_int = mesh.n_intervals
@@ -220,7 +228,8 @@ def _phase_solution(ocp: MuscleRedundancyOCP, ph: PhaseData, variables: Mapping[
         ok[k * step:(k + 1) * step + 1] = False
     w = ocp.cost
     p = float(w.exponent)
-    integrand = np.sum(np.abs(e) ** p, axis=1)
+    effort = np.ones(e.shape[1]) if w.effort is None else np.asarray(w.effort, dtype=float)
+    integrand = np.sum(effort * np.abs(e) ** p, axis=1)
     if n_a:
         integrand = integrand + w.actuator * np.sum(np.abs(c) ** p, axis=1)
     if ocp.emg_muscles and w.emg > 0:
@@ -228,13 +237,15 @@ def _phase_solution(ocp: MuscleRedundancyOCP, ph: PhaseData, variables: Mapping[
         integrand = integrand + w.emg * np.sum((e[:, list(ocp.emg_muscles)] - s * ph.emg) ** 2, axis=1)
     if dft is not None and w.tendon_force_derivative > 0:
         integrand = integrand + w.tendon_force_derivative * np.sum((dft / TENDON_FORCE_DERIVATIVE_SCALE) ** 2, axis=1)
+    if ph.moment_bounds is not None and w.moment_tracking > 0:
+        integrand = integrand + w.moment_tracking * np.sum((viol / ph.moment_scale) ** 2, axis=1)
     return PhaseSolution(
         name=ph.name, time=mesh.grid, mesh_points=mesh.mesh_points, scheme=mesh.scheme,
         coordinates=ph.coordinates, coordinate_units=ph.coordinate_units, muscles=ocp.muscles,
         actuators=ph.actuators.names, activations=a, excitations=e, forces=forces, actuator_controls=c,
         actuator_generalized_forces=act_gf, tendon_forces=ft, tendon_force_derivatives=dft,
         moment_violation=viol, equilibrium_violation=eqv, defect_violation=defect, point_success=ok,
-        integrand=integrand)
+        integrand=integrand, moment_bounds=ph.moment_bounds)
 
 
 def build_solution(ocp: MuscleRedundancyOCP, result: Mapping[str, Any], *, moment_tolerance: float,
@@ -279,7 +290,8 @@ def frame_status(solution: OptimalControlSolution, phase: PhaseSolution, frame_t
     t = np.asarray(frame_time, dtype=float)
     left, w = linear_interpolation_weights(phase.time, t, snap)
     right = np.minimum(left + 1, phase.time.size - 1)
-    mviol = np.any(np.abs(phase.moment_violation) > solution.moment_tolerance, axis=1)
+    bound = 0.0 if phase.moment_bounds is None else np.asarray(phase.moment_bounds, dtype=float)[None, :]
+    mviol = np.any(np.abs(phase.moment_violation) - bound > solution.moment_tolerance, axis=1)
     converged = solution.status in CONVERGED_STATUSES or (
         solution.relaxed and solution.relaxed_status in CONVERGED_STATUSES)
     point = np.where(phase.point_success & converged, FRAME_STATUS_OPTIMAL, FRAME_STATUS_NOT_CONVERGED)
