@@ -76,12 +76,9 @@ def leg_coordinates(model, side: str) -> list[str]:
 
 
 def _is_gait(c3d_trial, side: str) -> bool:
-    """Two foot strikes of ``side`` in the C3D events (or none recorded but plates: not decided -> False)."""
+    """A gait trial of ``side``: two foot strikes of that side among the C3D events."""
     context = {"l": "Left", "r": "Right"}[side]
-    try:
-        return np.asarray(c3d_trial.events.select("Foot Strike", context=context)).size >= 2
-    except Exception:  # events without that label
-        return False
+    return np.asarray(c3d_trial.events.select("Foot Strike", context=context)).size >= 2
 
 
 def prepare_calibration_trials(model, c3d_files: Sequence, *, coordinates: Sequence[str], muscles: Sequence[str],
