@@ -90,23 +90,30 @@ def prepare_calibration_trials(model, c3d_files: Sequence, *, coordinates: Seque
     on ``coordinates``; the EMG columns follow ``emg_map``'s order (envelopes in V on the frames).
     """
     from ..io.c3d import read_c3d
-    from ..solvers.emg_driven import prepare_trial, trial_files
+    from .emg_driven import prepare_trial, trial_files
 
     out = []
     emg_muscles = tuple(emg_map)
     channels = [emg_map[m] for m in emg_muscles]
     for path in c3d_files:
         files = trial_files(path)
-        p = prepare_trial(model, files, coordinates=list(coordinates), muscles=list(muscles), channels=channels)
-        if tuple(p.muscles) != tuple(muscles):
-            raise ModelError(f"{files.c3d.name}: geometry returned muscles {p.muscles}, expected {tuple(muscles)}")
-        env = np.column_stack([np.interp(p.frame_time, p.emg_time, p.envelopes.channel(ch)) for ch in channels]) \
-            if channels else np.zeros((p.frame_time.size, 0))
-        quality = {m: p.quality[emg_map[m]] for m in emg_muscles}
-        trial = CalibrationTrial(name=files.name, time=np.asarray(p.frame_time), coordinates=tuple(coordinates),
-                                 generalized_forces=np.asarray(p.id_moments), lengths=p.lengths,
-                                 velocities=p.velocities, moment_arms=p.moment_arms, emg=env, emg_muscles=emg_muscles)
-        out.append(PreparedCalibrationTrial(trial, env, quality, _is_gait(read_c3d(files.c3d), side)))
+        c3d = read_c3d(files.c3d)
+        d = prepare_trial(model, files, coordinates=list(coordinates), muscles=list(muscles), channels=channels,
+                          c3d=c3d).data
+        geo = d.geometry
+        if tuple(geo.muscles) != tuple(muscles):
+            raise ModelError(f"{files.c3d.name}: geometry returned muscles {geo.muscles}, expected {tuple(muscles)}")
+        frame_time = np.asarray(geo.lengths.time)
+        env_t = np.asarray(d.envelopes.time)
+        env = np.column_stack([np.interp(frame_time, env_t, d.envelopes.channel(ch)) for ch in channels]) \
+            if channels else np.zeros((frame_time.size, 0))
+        quality = {m: d.quality.get(emg_map[m], "ok") for m in emg_muscles}
+        tau = np.column_stack([np.asarray(d.joint_moments.moments.channel(c)) for c in coordinates])
+        trial = CalibrationTrial(name=files.name, time=frame_time, coordinates=tuple(coordinates),
+                                 generalized_forces=tau, lengths=np.asarray(geo.lengths.values),
+                                 velocities=np.asarray(geo.velocities.values), moment_arms=np.asarray(geo.moment_arms),
+                                 emg=env, emg_muscles=emg_muscles)
+        out.append(PreparedCalibrationTrial(trial, env, quality, _is_gait(c3d, side)))
     return out
 
 
@@ -133,7 +140,7 @@ def _problem_muscles(model, side, coordinates, c3d0) -> list[str]:
     """Muscles of the side that span a tracked coordinate (moment arm > 1 mm over the first trial)."""
     from ..model.geometry import musculotendon_geometry
     from ..model.id import read_kinematics
-    from ..solvers.emg_driven import trial_files
+    from .emg_driven import trial_files
 
     cand = [m for m in model.muscle_names if m.endswith(f"_{side}")]
     kin = read_kinematics(trial_files(c3d0).kinematics, model)
