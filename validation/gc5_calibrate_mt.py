@@ -96,7 +96,8 @@ def main() -> None:
           f"{r['seconds']['calibration']:.1f} s wall (NLP build {r['seconds'].get('nlp_build', float('nan')):.1f} s, "
           f"IPOPT {r['seconds'].get('nlp_solve', float('nan')):.1f} s wall / "
           f"{r['seconds'].get('nlp_solve_cpu', float('nan')):.1f} s CPU of the worker)")
-    print(f"machine load average (1 min) before / after: {load0[0]:.1f} / {load1[0]:.1f} on {os.cpu_count()} cores "
+    print(f"machine load average (1 min) before / after{' (this run, not the reused calibration)' if args.reuse_fcm else ''}: "
+          f"{load0[0]:.1f} / {load1[0]:.1f} on {os.cpu_count()} cores "
           "(shared with other agents: wall times are not those of a quiet machine)")
     print(f"calibrated muscles: {', '.join(r['calibrated_muscles'])}")
     print("muscle | l_opt scale | l_TS scale | EMG scale")
