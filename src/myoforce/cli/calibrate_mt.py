@@ -18,7 +18,8 @@ __all__ = ["add_parser", "run", "parse_emg_map"]
 
 def add_parser(subparsers) -> None:
     p = subparsers.add_parser("calibrate-mt", help="calibrate musculotendon lengths (and EMG scales) over trials",
-                              description=__doc__.split("\n\n")[0])
+                              description="myoforce calibrate-mt: optimal fiber and tendon slack lengths (and EMG "
+                                          "scale factors) calibrated over several trials at once.")
     p.add_argument("--model", required=True, metavar="M.osim", help=".osim model (not modified)")
     p.add_argument("--trials", required=True, nargs="+", metavar="T.c3d", help="calibration trials (C3D)")
     p.add_argument("--muscles", nargs="+", default=None,
