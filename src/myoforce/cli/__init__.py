@@ -34,6 +34,7 @@ _COMMANDS = {
     "report": "myoforce.cli.report",
     "emg-driven": "myoforce.cli.emg_driven",
     "calibrate-mt": "myoforce.cli.calibrate_mt",
+    "batch": "myoforce.cli.batch",
 }
 
 

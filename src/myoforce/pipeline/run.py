@@ -87,7 +87,7 @@ def write_outputs(result: RunResult, out: Path) -> None:
 def run_pipeline(model, trial=None, *, out, markers=None, grf=None, external_loads=None, kinematics=None,
                  static=None, config: RunConfig | None = None, reference_contact=None,
                  id_note: str | None = None, progress: bool | None = True, overwrite: bool = False,
-                 ignore_extra_coordinates: bool = False) -> RunResult:
+                 ignore_extra_coordinates: bool = False, scaled=None, session=None) -> RunResult:
     """Run every stage on one trial and write the report and its files into ``out``.
 
     Parameters
@@ -117,6 +117,13 @@ def run_pipeline(model, trial=None, *, out, markers=None, grf=None, external_loa
         wrote, :mod:`myoforce.pipeline.folders`); without it a non-empty ``out`` is refused.
     ignore_extra_coordinates : bool, default False
         Given kinematics with coordinates the model lacks: drop them (warned) instead of refusing the file.
+    scaled : (path, ProvenanceStep), optional
+        ``model`` already scaled to ``static`` (what :func:`~myoforce.pipeline.stages.scale_stage`
+        returned): used instead of scaling again, its step recorded (``myoforce batch`` scales each
+        subject once). The profile is still ``model``'s.
+    session : ModelSession, optional
+        Keeps the loaded model and its geometry set-up between runs in one process
+        (:class:`~myoforce.pipeline.session.ModelSession`); None: loaded for this run.
 
     Returns
     -------
@@ -157,13 +164,17 @@ def run_pipeline(model, trial=None, *, out, markers=None, grf=None, external_loa
             steps.append(trial.provenance[-1])
         grf_source = trial if inputs.grf is inputs.trial else inputs.grf
         model_path = str(model)
-        if static is not None:
+        if scaled is not None:
+            model_path, step = str(scaled[0]), scaled[1]
+            steps.append(step)
+            bar("scale (given)")
+        elif static is not None:
             model_path, step = timed("scale", scale_stage, model, static, out, config, trial.subject.mass, profile)
             model_path = str(model_path)
             steps.append(step)
         else:
             bar("scale (skipped)")
-        m = load_model(model_path)
+        m = session.load_model(model_path) if session is not None else load_model(model_path)
         legs = model_sides(m.body_names, m.muscle_names)
         if config.side not in (None, "auto"):
             choose_sides(config.side, legs, Events(), (0.0, 1.0))  # a side the model has no leg for fails now
@@ -191,7 +202,8 @@ def run_pipeline(model, trial=None, *, out, markers=None, grf=None, external_loa
         steps.append(step)
         _add_steps(steps, kin.provenance)       # IK (and the filter of the muscle-stage kinematics)
         _add_steps(steps, moments.provenance)   # ID's own filter, external loads, inverse dynamics
-        geo = timed("geometry", geometry_stage, m, kin, moments)
+        geo = timed("geometry", geometry_stage, m, kin, moments,
+                    loaded=session.geometry_setup(m) if session is not None else None)
         steps.append(ProvenanceStep("musculotendon_geometry", {
             "function": "myoforce.model.geometry.musculotendon_geometry", "muscles": len(geo.muscles),
             "coordinates": list(geo.coordinates)}))

@@ -203,14 +203,17 @@ def dynamics_stage(model, kinematics: Kinematics, grf, config: RunConfig, *, ext
     return inverse_dynamics(model, kinematics, grf=grf, external_loads_xml=external_loads, lowpass=lp)
 
 
-def geometry_stage(model, kinematics: Kinematics, moments: JointMoments) -> MusculotendonGeometry:
+def geometry_stage(model, kinematics: Kinematics, moments: JointMoments, *, loaded=None) -> MusculotendonGeometry:
     """Musculotendon lengths, velocities and moment arms over the motion, for the moment-arm columns of
     :func:`~myoforce.pipeline.problem.geometry_coordinates` (as ``myoforce solve``).
+
+    ``loaded``: an initialized private copy of the model and a state of it (``ModelSession.geometry_setup``),
+    evaluated instead of a new copy (:func:`myoforce.model.geometry.geometry_of_loaded_model`).
 
     Coordinates that a coupler constraint makes dependent (``knee_angle_r_beta`` of Rajagopal
     2015) are left out of the kinematics: the geometry recomputes them from their constraint.
     """
-    from ..model.geometry import musculotendon_geometry
+    from ..model.geometry import geometry_of_loaded_model, musculotendon_geometry
     from ..model.osim import floating_base_coordinates
 
     dependent = {c.name for c in model.coordinates if c.constrained}
@@ -220,6 +223,8 @@ def geometry_stage(model, kinematics: Kinematics, moments: JointMoments) -> Musc
                                 kinematics.accelerations.select(keep), provenance=kinematics.provenance)
     flags = {c.name: (c.locked, c.constrained) for c in model.coordinates}
     columns = geometry_coordinates(moments.moments.labels, flags, floating_base_coordinates(model.opensim_model))
+    if loaded is not None:
+        return geometry_of_loaded_model(loaded[0], loaded[1], kinematics, coordinates=columns)
     return musculotendon_geometry(model, kinematics, coordinates=columns)
 
 
