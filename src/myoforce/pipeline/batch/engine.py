@@ -138,15 +138,27 @@ def run_batch(manifest, out, *, workers: int | None = None, scheduler: str | Non
         if plan.todo:
             outcomes = _compute(plan, scheduler=scheduler, workers=n_workers, bar=bar)
         rows = summary_rows(plan, outcomes)
-        csv_path, json_path = write_summary(out, manifest, rows, seconds=time.perf_counter() - t_start)
-        report = None
+        report, report_key = None, _report_key(rows)
         if group_report:
             from .group import write_group_report
 
-            report = write_group_report(out, manifest, rows)
+            report = out / "group_report.html"
+            previous = read_record(out, "batch_summary.json") or {}
+            if not (report.is_file() and previous.get("group_report_key") == report_key):
+                report = write_group_report(out, manifest, rows)
+        csv_path, json_path = write_summary(out, manifest, rows, seconds=time.perf_counter() - t_start,
+                                            extra={"group_report_key": report_key if group_report else None})
     n_failed = sum(r["status"] == "failed" for r in rows)
     return BatchResult(out, len(plan.trials), len(plan.done), len(outcomes), n_failed,
                        time.perf_counter() - t_start, rows, csv_path, json_path, report, recovered)
+
+
+def _report_key(rows: list) -> str:
+    """What the group report is made of: every trial's key, status and error (and the version)."""
+    from ... import __version__
+    from .store import digest
+
+    return digest([__version__, [[r["key"], r["status"] == "failed", r.get("error")] for r in rows]])
 
 
 def _client(scheduler: str | None, workers: int):

@@ -131,7 +131,8 @@ def group_content(manifest, rows: list[dict]):
     trials, flags, notes = [], [], []
     moment_units = {}
     for row in rows:
-        entry = {"subject": row["subject"], "trial": row["trial"], "status": row["status"],
+        entry = {"subject": row["subject"], "trial": row["trial"],
+                 "status": "failed" if row["status"] == "failed" else "done",
                  "error_type": row.get("error_type"), "error": row.get("error"), "n_cycles": 0}
         trials.append(entry)
         if row["status"] == "failed":

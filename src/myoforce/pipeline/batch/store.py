@@ -130,7 +130,7 @@ def recover(out) -> list[str]:
 def file_lock(path, *, blocking: bool = True):
     """An exclusive ``flock`` on ``path`` (created); yields True when held (False: ``blocking=False``
     and another process holds it). The kernel releases it when its process dies, so a killed
-    worker or client never leaves a stale lock."""
+    worker or client never leaves a stale lock. The holder writes its pid into the file."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
@@ -140,6 +140,8 @@ def file_lock(path, *, blocking: bool = True):
         except BlockingIOError:
             yield False
             return
+        os.ftruncate(fd, 0)
+        os.write(fd, f"{os.getpid()}\n".encode())  # who holds it (for people, and for the kill test)
         try:
             yield True
         finally:

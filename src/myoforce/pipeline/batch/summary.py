@@ -91,7 +91,7 @@ def _csv_rows(rows: list[dict]):
                        peak_contact_max_percent_bw=top[1].get("peak_percent_bw"), peak_contact_joint=top[0])
 
 
-def write_summary(out, manifest, rows: list[dict], *, seconds: float) -> tuple[Path, Path]:
+def write_summary(out, manifest, rows: list[dict], *, seconds: float, extra: dict | None = None) -> tuple[Path, Path]:
     """``OUT/batch_summary.csv`` and ``OUT/batch_summary.json``, each written atomically."""
     from ... import __version__
     from ...io.atomic import atomic_write
@@ -109,6 +109,6 @@ def write_summary(out, manifest, rows: list[dict], *, seconds: float) -> tuple[P
     counts = {s: sum(r["status"] == s for r in rows) for s in ("ok", "skipped", "failed")}
     doc = {"manifest": manifest.source, "name": manifest.name, "myoforce": __version__,
            "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "wall_seconds": round(seconds, 3),
-           "n_trials": len(rows), "counts": counts, "trials": rows}
+           "n_trials": len(rows), "counts": counts, **(extra or {}), "trials": rows}
     json_path = write_json(out / "batch_summary.json", doc)
     return csv_path, json_path
