@@ -16,6 +16,8 @@ Timed, each as whole processes from start to exit (``time.perf_counter`` around 
 1. ``myoforce batch MANIFEST --out DIR --workers 2``: every trial (subject scaled once), per-trial
    reports, summary, group report. Per trial = wall time / number of trials.
 2. the same command again, nothing changed: the skip time.
+2b. the batch again into a new folder with ``trial_report = false`` (every file of each trial but its
+   report.html; the group report is written): compared with OpenSim's tools, which write no report.
 3. one ``myoforce run`` process per trial, one after the other, with the same configuration
    (``--static`` for the equinus trials: each run scales, as it does without a batch).
 4. OpenSim: per trial one ``python`` process that runs InverseKinematicsTool, InverseDynamicsTool,
@@ -91,9 +93,10 @@ def _trials(n_equinus: int | None, n_gc5: int | None):
     return eq[:n_equinus] if n_equinus is not None else eq, gc[:n_gc5] if n_gc5 is not None else gc
 
 
-def write_manifest(work: Path, eq, gc) -> Path:
+def write_manifest(work: Path, eq, gc, *, trial_report: bool = True) -> Path:
     (work / "gc5.toml").write_text(GC5_CONFIG)
-    text = [f'name = "equinus + GC5-PS benchmark"\nmethods = ["{METHOD}"]\n']
+    text = [f'name = "equinus + GC5-PS benchmark"\nmethods = ["{METHOD}"]\n'
+            f'trial_report = {str(trial_report).lower()}\n']
     if eq:
         text.append(f'[[subject]]\nname = "equinus"\nmodel = "builtin:example"\nstatic = "{EQUINUS / "static01_out.c3d"}"\n'
                     'side = "r"\nconfig = { emg = { above_nyquist = "clip" } }\n')
@@ -102,7 +105,7 @@ def write_manifest(work: Path, eq, gc) -> Path:
         text.append(f'[[subject]]\nname = "GC5"\nmodel = "{GC5 / "model" / "GC5.osim"}"\nside = "l"\n'
                     f'config = "{work / "gc5.toml"}"\n')
         text += [f'[[subject.trial]]\ntrial = "{p}"\n' for p in gc]
-    path = work / "batch.toml"
+    path = work / ("batch.toml" if trial_report else "batch_no_trial_reports.toml")
     path.write_text("".join(text))
     return path
 
@@ -298,6 +301,12 @@ def main(argv=None) -> int:
         t_skip, p = _timed([*myoforce, "batch", str(manifest), "--out", str(out), "--workers", "2", "--no-progress"],
                            env=env)
         skipped = json.loads((out / "batch_summary.json").read_text())["counts"]["skipped"]
+        lean = write_manifest(work, eq, gc, trial_report=False)
+        t_lean, p = _timed([*myoforce, "batch", str(lean), "--out", str(work / "batch_lean"), "--workers", "2",
+                            "--no-progress"], env=env)
+        if p.returncode != 0:
+            print(p.stdout, p.stderr, file=sys.stderr)
+            return 1
         t_run = []
         for c3d in trials:
             is_eq = c3d.parent == EQUINUS
@@ -336,9 +345,15 @@ def main(argv=None) -> int:
     for c3d, a, b in zip(trials, t_run, t_os):
         print(f"{c3d.stem:<28}{a:14.2f}{b:15.2f}")
     mean_run, mean_os = sum(t_run) / n, sum(t_os) / n
-    print(f"\nmyoforce batch, 2 workers: {t_batch:.1f} s for {n} trials = {per_batch:.2f} s per trial")
-    print(f"myoforce run, one process per trial: {mean_run:.2f} s per trial -> {mean_run / per_batch:.1f}x the batch")
-    print(f"OpenSim IK+ID+SO+JR, one process per trial: {mean_os:.2f} s per trial -> {mean_os / per_batch:.1f}x the batch")
+    per_lean = t_lean / n
+    print(f"\nmyoforce batch, 2 workers, per-trial reports (the files myoforce run writes): {t_batch:.1f} s for {n} "
+          f"trials = {per_batch:.2f} s per trial")
+    print(f"myoforce batch, 2 workers, trial_report = false (every file but each trial's report.html; the group "
+          f"report is written): {t_lean:.1f} s = {per_lean:.2f} s per trial")
+    print(f"myoforce run, one process per trial: {mean_run:.2f} s per trial -> {mean_run / per_batch:.1f}x the batch "
+          f"with reports ({mean_run / per_lean:.1f}x without)")
+    print(f"OpenSim IK+ID+SO+JR, one process per trial (writes no report): {mean_os:.2f} s per trial -> "
+          f"{mean_os / per_lean:.1f}x the batch without trial reports ({mean_os / per_batch:.1f}x with them)")
     print(f"second batch run, nothing changed: {t_skip:.2f} s ({skipped} of {n} trials skipped)")
     print(f"uptime after: {up[-1]}")
     return 0

@@ -258,7 +258,10 @@ def test_killing_worker_and_client_then_rerunning_gives_the_uninterrupted_output
                   if not (p / RECORD).is_file()]
     assert unfinished, "both trials finished before the client was killed: nothing was resumed"
     res = run_batch(manifest, out, workers=2, progress=False)
-    assert res.n_failed == 0 and res.n_computed == len(unfinished)
+    # each unfinished trial is computed again, unless the client died between its record and its
+    # publication: then the rerun's tidy-up completes it (res.recovered says so)
+    completed = sum(line.startswith("completed") for line in res.recovered)
+    assert res.n_failed == 0 and res.n_computed + completed == len(unfinished) and res.n_skipped == 2 - res.n_computed
     ref = batch["out"]
     for trial in ("example/synthetic", "equinus/normal01_out"):
         for name in _STO:

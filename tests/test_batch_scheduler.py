@@ -69,10 +69,15 @@ def cluster(tmp_path_factory):
 def test_a_batch_runs_on_an_existing_scheduler(cluster):
     tmp = cluster["tmp"]
     manifest = tmp / "batch.toml"
+    # the synthetic trial twice under two names: one worker computes both with one loaded model
     manifest.write_text('methods = ["so-II"]\n[[subject]]\nname = "example"\nmodel = "builtin:example"\n'
-                        '[[subject.trial]]\nbuiltin = "synthetic"\n')
+                        '[[subject.trial]]\nbuiltin = "synthetic"\n[[subject.trial]]\nbuiltin = "synthetic"\n'
+                        'name = "again"\n')
     res = run_batch(manifest, tmp / "out", scheduler=cluster["address"], progress=False)
-    assert (res.n_computed, res.n_failed) == (1, 0), res.rows
+    assert (res.n_computed, res.n_failed) == (2, 0), res.rows
+    workers = json.loads((tmp / "out" / "batch_summary.json").read_text())["workers"]
+    assert len(workers) == 1 and workers[0]["pid"] != os.getpid()
+    assert (workers[0]["model_loads"], workers[0]["model_reuses"]) == (1, 1)
     trial = tmp / "out" / "example" / "synthetic"
     assert (trial / "so-II" / "forces.sto").is_file() and (trial / "batch_record.json").is_file()
     # computed by the scheduler's worker, not in this process
@@ -81,22 +86,14 @@ def test_a_batch_runs_on_an_existing_scheduler(cluster):
     assert res.report is not None and res.report.is_file()
 
 
-def _casadi_pid() -> tuple[int, int]:
-    """(worker pid, pid of the process that ran a CasADi call) in a worker that holds OpenSim."""
-    from myoforce.backends import call_with_casadi, import_opensim
-
-    import_opensim()
-    return os.getpid(), call_with_casadi(os.getpid)
-
-
 def test_a_worker_keeps_its_casadi_process_between_tasks(cluster):
-    import cloudpickle
     from distributed import Client
 
-    cloudpickle.register_pickle_by_value(sys.modules[__name__])  # this test module is not on the worker's path
+    from myoforce.pipeline.batch.worker import worker_info
+
     with Client(cluster["address"], timeout="60s") as client:
-        first = client.submit(_casadi_pid, pure=False).result(timeout=300)
-        second = client.submit(_casadi_pid, pure=False).result(timeout=300)
-    assert first[0] == second[0]                  # one worker process
-    assert first[1] != first[0]                   # CasADi ran in its own process (OpenSim is loaded)
-    assert second[1] == first[1]                  # and that process was reused
+        first = client.submit(worker_info, True, pure=False).result(timeout=300)
+        second = client.submit(worker_info, True, pure=False).result(timeout=300)
+    assert first["pid"] == second["pid"]                # one worker process
+    assert first["casadi_pid"] != first["pid"]          # CasADi ran in its own process (OpenSim is loaded)
+    assert second["casadi_pid"] == first["casadi_pid"]  # and that process was reused

@@ -118,12 +118,9 @@ def _finish(fig, axes, ylabel: str) -> None:
         ax.set_xlabel("gait cycle (%)", fontsize=8)
         ax.set_ylabel(ylabel, fontsize=8)
         ax.tick_params(labelsize=7)
-    handles, labels = [], []
-    for ax in axes:
-        for h, lab in zip(*ax.get_legend_handles_labels()):
-            if lab not in labels:
-                handles.append(h)
-                labels.append(lab)
+    from .figures import _legend_entries
+
+    handles, labels = _legend_entries(axes)
     if handles:
         fig.legend(handles, labels, loc="upper right", fontsize=8, ncol=min(4, len(labels)), frameon=False)
 

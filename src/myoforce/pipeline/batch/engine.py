@@ -137,6 +137,7 @@ def run_batch(manifest, out, *, workers: int | None = None, scheduler: str | Non
         outcomes = {}
         if plan.todo:
             outcomes = _compute(plan, scheduler=scheduler, workers=n_workers, bar=bar)
+        workers_info = outcomes.pop("__workers__", [])
         rows = summary_rows(plan, outcomes)
         report, report_key = None, _report_key(rows)
         if group_report:
@@ -147,7 +148,8 @@ def run_batch(manifest, out, *, workers: int | None = None, scheduler: str | Non
             if not (report.is_file() and previous.get("group_report_key") == report_key):
                 report = write_group_report(out, manifest, rows)
         csv_path, json_path = write_summary(out, manifest, rows, seconds=time.perf_counter() - t_start,
-                                            extra={"group_report_key": report_key if group_report else None})
+                                            extra={"group_report_key": report_key if group_report else None,
+                                                   "workers": workers_info})
     n_failed = sum(r["status"] == "failed" for r in rows)
     return BatchResult(out, len(plan.trials), len(plan.done), len(outcomes), n_failed,
                        time.perf_counter() - t_start, rows, csv_path, json_path, report, recovered)
@@ -181,7 +183,7 @@ def _compute(plan: Plan, *, scheduler, workers: int, bar: BatchProgress) -> dict
     """Submit the scale and trial tasks, wait for them; returns {label: outcome}."""
     from distributed import as_completed
 
-    from .worker import run_trial, scale_subject
+    from .worker import run_trial, scale_subject, worker_info
 
     client, cluster = _client(scheduler, workers)
     try:
@@ -207,6 +209,10 @@ def _compute(plan: Plan, *, scheduler, workers: int, bar: BatchProgress) -> dict
                        "error_type": type(exc).__name__, "error": " ".join(str(exc).split())[:1000]}
             outcomes[job.label] = res
             bar.update(job.label, "failed" if res["status"] == "failed" else "ok", res.get("seconds", 0.0))
+        try:  # what each worker kept: its loaded models (ModelSession counts), for the summary
+            outcomes["__workers__"] = sorted(client.run(worker_info).values(), key=lambda w: w["pid"])
+        except Exception as exc:  # a worker gone at the end does not make the batch fail
+            outcomes["__workers__"] = [{"error": f"{type(exc).__name__}: {exc}"}]
         return outcomes
     finally:
         client.close()

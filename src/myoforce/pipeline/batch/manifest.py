@@ -37,7 +37,7 @@ from pathlib import Path
 from typing import Any
 
 from ...errors import InputFileError
-from ..config import _SCHEMA, _SECTIONS, RunConfig
+from ..config import _SECTIONS, RunConfig, _take
 
 __all__ = ["Manifest", "SubjectSpec", "TrialSpec", "load_manifest", "parse_manifest", "BUILTIN_MODEL",
            "BUILTIN_TRIAL"]
@@ -177,27 +177,15 @@ def _config_values(source: str, value, base: Path, where: str) -> dict:
     for key, v in table.items():
         if isinstance(v, dict) and key in _SECTIONS:
             for sub, x in v.items():
-                _take_key(source, where, values, key, sub, x)
+                _take(f"{source} ({where})", values, key, sub, x)
         elif isinstance(v, dict):
             raise InputFileError(source, f"unknown section [{where}.{key}]; known sections: {', '.join(sorted(_SECTIONS))}")
         else:
-            _take_key(source, where, values, None, key, v)
+            _take(f"{source} ({where})", values, None, key, v)
     for name in ("scale_setup", "actuators_file"):  # files named in a configuration: relative to it
         if name in values:
             values[name] = _path(source, base, values[name], f"{where} ({name})")
     return values
-
-
-def _take_key(source, where, values, section, key, value) -> None:
-    name = key if section is None else f"{section}.{key}"
-    if (section, key) not in _SCHEMA:
-        known = sorted(k for s, k in _SCHEMA if s == section)
-        raise InputFileError(source, f"unknown key {name!r} in {where}; known keys there: {', '.join(known)}")
-    target, types = _SCHEMA[(section, key)]
-    if not isinstance(value, types):
-        expected = " or ".join(t.__name__ for t in types if t is not bool) or "bool"
-        raise InputFileError(source, f"{where}: key {name!r} must be {expected}, got {type(value).__name__} {value!r}")
-    values[target] = value
 
 
 def _make_config(source: str, values: dict, where: str) -> RunConfig:

@@ -23,7 +23,7 @@ from ...data import ProvenanceStep
 from .plan import ScaleJob, TrialJob
 from .store import (RECORD, SCALE_RECORD, file_lock, publish, read_record, staging_dir, write_record)
 
-__all__ = ["scale_subject", "run_trial", "worker_session"]
+__all__ = ["scale_subject", "run_trial", "worker_session", "worker_info"]
 
 _SESSION = None
 _LOCK = threading.Lock()
@@ -37,6 +37,20 @@ def worker_session():
 
         _SESSION = ModelSession()
     return _SESSION
+
+
+def worker_info(casadi: bool = False) -> dict:
+    """This worker process: ``pid``, its session's ``model_loads`` and ``model_reuses`` and, with
+    ``casadi=True``, ``casadi_pid``: the process that runs its CasADi computations (started when
+    there is none yet; with OpenSim loaded it is the persistent worker of ``myoforce.backends``)."""
+    session = worker_session()
+    info = {"pid": os.getpid(), "model_loads": session.loads, "model_reuses": session.reuses}
+    if casadi:
+        from ...backends import call_with_casadi, import_opensim
+
+        import_opensim()
+        info["casadi_pid"] = call_with_casadi(os.getpid)
+    return info
 
 
 def _one_line(exc: BaseException) -> str:
@@ -106,9 +120,11 @@ def run_trial(job: TrialJob, scale: dict | None = None) -> dict:
         if staged.exists():
             shutil.rmtree(staged)
         staged.mkdir(parents=True)
+        if scale is not None and "error" in scale:  # the subject's scaling failed: each of its trials says so
+            shutil.rmtree(staged, ignore_errors=True)
+            return dict(base, status="failed", seconds=0.0, error_type=scale["error_type"],
+                        error=f"scaling subject {job.subject!r} failed: {scale['error']}")
         try:
-            if scale is not None and "error" in scale:
-                raise _ScaleFailed(f"scaling subject {job.subject!r} failed: {scale['error_type']}: {scale['error']}")
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always")
                 result = _pipeline(job, scale, staged)
@@ -123,10 +139,6 @@ def run_trial(job: TrialJob, scale: dict | None = None) -> dict:
             return dict(base, status="failed", seconds=round(time.perf_counter() - t0, 3),
                         error_type=type(exc).__name__, error=_one_line(exc))
     return dict(base, status="ok", seconds=seconds, failed_methods=failed)
-
-
-class _ScaleFailed(RuntimeError):
-    pass
 
 
 def _pipeline(job: TrialJob, scale: dict | None, out: Path):
@@ -157,7 +169,7 @@ def _pipeline(job: TrialJob, scale: dict | None, out: Path):
     return run_pipeline(job.model, trial, out=out, markers=markers, grf=t.grf, external_loads=t.external_loads,
                         kinematics=kinematics, static=job.static, config=job.config,
                         reference_contact=t.reference_contact, id_note=id_note, progress=False, scaled=scaled,
-                        session=worker_session())
+                        session=worker_session(), report=job.trial_report)
 
 
 def _name_final_folder(staged: Path, final: Path) -> None:
