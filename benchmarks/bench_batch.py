@@ -8,7 +8,9 @@ Trials (shared data, PROVENANCE.md of each):
 * equinus-gait-moissenet2019: every normal* and equinus* C3D; the built-in example model
   (``myoforce.examples.example_model_path()``) scaled to static01_out.c3d;
 * knee-grand-challenge-GC5-PS: every PS_ngait_og_ss* C3D with model/GC5.osim (scaled by the study),
-  its 15 EMG channels mapped as in tests/test_pipeline_run_gc5.py.
+  its 15 EMG channels mapped as in tests/test_pipeline_run_gc5.py (benchmarks/batch_gc5_emg.toml).
+The manifest is that of benchmarks/batch_equinus_gc5.toml (written with absolute paths, and for a
+subset with --equinus/--gc5).
 One method, ``so-opensim`` (OpenSim's StaticOptimization criterion: sum of squared activations with
 the muscles' force-length-velocity), so that all three compute the same kind of solution.
 
@@ -56,25 +58,8 @@ EQUINUS = SHARED / "equinus-gait-moissenet2019"
 GC5 = SHARED / "knee-grand-challenge-GC5-PS"
 METHOD = "so-opensim"
 
-GC5_CONFIG = """
-methods = ["so-opensim"]
-[emg.mapping]
-semimem = "semimem_l"
-bifeml = "bflh_l"
-vasmed = "vasmed_l"
-vaslat = "vaslat_l"
-rf = "recfem_l"
-medgas = "gasmed_l"
-latgas = "gaslat_l"
-tfl = "tfl_l"
-tibant = "tibant_l"
-peronl = "perlong_l"
-soleus = "soleus_l"
-addmag = ["addmagDist_l", "addmagIsch_l", "addmagMid_l", "addmagProx_l"]
-gmax = ["glmax1_l", "glmax2_l", "glmax3_l"]
-gmed = ["glmed1_l", "glmed2_l", "glmed3_l"]
-sartorius = "sart_l"
-"""
+#: the GC5 subject's run configuration (EMG mapping), shared with the acceptance manifest
+GC5_CONFIG = HERE / "batch_gc5_emg.toml"
 
 
 def _uptime() -> str:
@@ -94,7 +79,6 @@ def _trials(n_equinus: int | None, n_gc5: int | None):
 
 
 def write_manifest(work: Path, eq, gc, *, trial_report: bool = True) -> Path:
-    (work / "gc5.toml").write_text(GC5_CONFIG)
     text = [f'name = "equinus + GC5-PS benchmark"\nmethods = ["{METHOD}"]\n'
             f'trial_report = {str(trial_report).lower()}\n']
     if eq:
@@ -103,7 +87,7 @@ def write_manifest(work: Path, eq, gc, *, trial_report: bool = True) -> Path:
         text += [f'[[subject.trial]]\ntrial = "{p}"\n' for p in eq]
     if gc:
         text.append(f'[[subject]]\nname = "GC5"\nmodel = "{GC5 / "model" / "GC5.osim"}"\nside = "l"\n'
-                    f'config = "{work / "gc5.toml"}"\n')
+                    f'config = "{GC5_CONFIG}"\n')
         text += [f'[[subject.trial]]\ntrial = "{p}"\n' for p in gc]
     path = work / ("batch.toml" if trial_report else "batch_no_trial_reports.toml")
     path.write_text("".join(text))
@@ -319,7 +303,7 @@ def main(argv=None) -> int:
                 cmd += ["--model", str(example_model_path()), "--static", str(EQUINUS / "static01_out.c3d"),
                         "--config", str(cfg)]
             else:
-                cmd += ["--model", str(GC5 / "model" / "GC5.osim"), "--config", str(work / "gc5.toml")]
+                cmd += ["--model", str(GC5 / "model" / "GC5.osim"), "--config", str(GC5_CONFIG)]
             t, p = _timed(cmd, env=env)
             if p.returncode != 0:
                 print(p.stderr, file=sys.stderr)

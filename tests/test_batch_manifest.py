@@ -114,3 +114,23 @@ def test_missing_and_invalid_manifests(tmp_path):
         load_manifest(tmp_path / "none.toml")
     with pytest.raises(InputFileError, match="not valid TOML"):
         load_manifest(_write(tmp_path, "[[subject]\n"))
+
+
+def test_the_acceptance_manifest_names_every_equinus_and_gc5_trial(shared_data):
+    """benchmarks/batch_equinus_gc5.toml (issue 17's cohort) with the shared data beside the repository."""
+    from pathlib import Path
+
+    eq = shared_data("equinus-gait-moissenet2019")
+    gc = shared_data("knee-grand-challenge-GC5-PS")
+    repo = Path(__file__).resolve().parents[1]
+    if eq.parent.resolve() != (repo.parent / "shared" / "data").resolve():
+        pytest.skip("the manifest's paths are relative to the repository: the shared data is elsewhere here")
+    m = load_manifest(repo / "benchmarks" / "batch_equinus_gc5.toml")
+    equinus, gc5 = m.subjects
+    # PROVENANCE.md of each dataset: normal01-05 and equinus01-05; the five GC5-PS overground trials
+    assert sorted(t.name for t in equinus.trials) == sorted([f"normal0{i}_out" for i in range(1, 6)]
+                                                            + [f"equinus0{i}_out" for i in range(1, 6)])
+    assert sorted(t.name for t in gc5.trials) == sorted(f"PS_ngait_og_ss{i}" for i in (1, 3, 8, 9, 11))
+    assert gc5.model == str(gc / "model" / "GC5.osim") and gc5.config.emg_mapping["gmax"] == (
+        "glmax1_l", "glmax2_l", "glmax3_l")
+    assert equinus.static == str(eq / "static01_out.c3d") and equinus.config.emg_above_nyquist == "clip"

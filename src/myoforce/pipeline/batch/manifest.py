@@ -128,7 +128,7 @@ def load_manifest(path) -> Manifest:
 
 def parse_manifest(raw: dict, *, base, source: str = "manifest") -> Manifest:
     """:func:`load_manifest` of already parsed TOML; relative paths are taken from folder ``base``."""
-    base = Path(base)
+    base = Path(base).resolve()
     _check_keys(source, "at top level", raw, _TOP)
     batch_values = {}
     if "config" in raw:
