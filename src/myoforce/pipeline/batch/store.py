@@ -112,6 +112,7 @@ def recover(out) -> list[str]:
                     continue
                 if entry.name.endswith(_REPLACED):
                     if not final.exists() and not (sub / name / RECORD).is_file():
+                        final.parent.mkdir(parents=True, exist_ok=True)
                         os.rename(entry, final)
                         done.append(f"restored {sub.name}/{name}")
                     else:
