@@ -244,6 +244,7 @@ OPENSIM_TRIAL = """
 import os, sys
 import opensim as osim
 osim.Logger.setLevelString("error")
+osim.Logger.removeFileSink()
 os.chdir(sys.argv[1])
 assert osim.InverseKinematicsTool("setup_ik.xml").run()
 assert osim.InverseDynamicsTool("setup_id.xml").run()

@@ -36,7 +36,8 @@ def _dask() -> str:
 @pytest.fixture(scope="module")
 def cluster(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("scheduler")
-    env = dict(os.environ, PYTHONPATH=str(_SRC), DASK_DISTRIBUTED__WORKER__DAEMON="False")
+    env = dict(os.environ, PYTHONPATH=str(_SRC), DASK_DISTRIBUTED__WORKER__DAEMON="False",
+               DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED="False")
     file = tmp / "scheduler.json"
     procs = [subprocess.Popen([_dask(), "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
                                "--scheduler-file", str(file)], env=env, cwd=tmp, start_new_session=True,

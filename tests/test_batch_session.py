@@ -17,11 +17,11 @@ _FILES = ("kinematics.sto", "joint_moments.sto", "emg_envelopes.sto", "so-II/act
           "so-II/forces.sto", "so-II/contact_forces.sto")
 
 
-def _run(out, session=None):
+def _run(out, session=None, report_html=True):
     trial, kin = example_trial()
     config = RunConfig(methods=("so-II",), id_lowpass_hz=None, ik_lowpass_hz=None)
     return run_pipeline(example_model_path(), trial, kinematics=kin, out=out, config=config, progress=False,
-                        session=session)
+                        session=session, report_html=report_html)
 
 
 @pytest.fixture(scope="module")
@@ -29,7 +29,7 @@ def runs(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("session")
     session = ModelSession()
     _run(tmp / "first", session)
-    _run(tmp / "second", session)
+    _run(tmp / "second", session, report_html=False)
     _run(tmp / "alone")
     return tmp, session
 
@@ -44,6 +44,12 @@ def test_a_trial_through_a_used_session_writes_the_same_files(runs, name):
     tmp, _ = runs
     # byte for byte: the same numbers printed the same way (no tolerance needed, none allowed)
     assert (tmp / "second" / name).read_bytes() == (tmp / "alone" / name).read_bytes()
+
+
+def test_without_the_html_report_every_other_file_is_written(runs):
+    tmp, _ = runs
+    assert not (tmp / "second" / "report.html").exists() and (tmp / "alone" / "report.html").is_file()
+    assert (tmp / "second" / "metrics.json").is_file() and (tmp / "second" / "so-II" / "solution.json").is_file()
 
 
 def test_geometry_setup_refuses_a_model_it_did_not_load():

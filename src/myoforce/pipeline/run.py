@@ -58,8 +58,8 @@ def _safe(name: str) -> str:
     return "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in name)
 
 
-def write_outputs(result: RunResult, out: Path, *, report: bool = True) -> None:
-    """The files of a run (module docstring), each written atomically, the report last (``report=False``:
+def write_outputs(result: RunResult, out: Path, *, report_html: bool = True) -> None:
+    """The files of a run (module docstring), each written atomically, the report last (``report_html=False``:
     every file but report.html)."""
     from ..io.sto import write_sto
     from ..report.html import write_report
@@ -82,14 +82,14 @@ def write_outputs(result: RunResult, out: Path, *, report: bool = True) -> None:
             write_sto(d / "contact_forces.sto", res.contact.forces)
     content = report_content(result)  # adds the gait cycles, EMG on/off and plausibility flags to the metrics
     write_json(out / "metrics.json", result.metrics)
-    if report:
+    if report_html:
         write_report(out / "report.html", content)
 
 
 def run_pipeline(model, trial=None, *, out, markers=None, grf=None, external_loads=None, kinematics=None,
                  static=None, config: RunConfig | None = None, reference_contact=None,
                  id_note: str | None = None, progress: bool | None = True, overwrite: bool = False,
-                 ignore_extra_coordinates: bool = False, scaled=None, session=None, report: bool = True) -> RunResult:
+                 ignore_extra_coordinates: bool = False, scaled=None, session=None, report_html: bool = True) -> RunResult:
     """Run every stage on one trial and write the report and its files into ``out``.
 
     Parameters
@@ -126,7 +126,7 @@ def run_pipeline(model, trial=None, *, out, markers=None, grf=None, external_loa
     session : ModelSession, optional
         Keeps the loaded model and its geometry set-up between runs in one process
         (:class:`~myoforce.pipeline.session.ModelSession`); None: loaded for this run.
-    report : bool, default True
+    report_html : bool, default True
         Write report.html (``myoforce batch`` with ``trial_report = false`` writes every other file).
 
     Returns
@@ -273,7 +273,7 @@ def run_pipeline(model, trial=None, *, out, markers=None, grf=None, external_loa
                            legs=legs, peak_grf=peak_ground_reaction(grf_source),
                            partial_body=partial_body_reason(profile))
         metrics["provenance"] = [jsonable(s.as_dict()) for s in steps]
-        timed("report", write_outputs, result, out, report=report)
+        timed("report", write_outputs, result, out, report_html=report_html)
         claim.commit(trial=metrics["trial"], model=model_path, methods=list(config.methods))
         return result
     except BaseException:

@@ -155,6 +155,16 @@ def run_batch(manifest, out, *, workers: int | None = None, scheduler: str | Non
                        time.perf_counter() - t_start, rows, csv_path, json_path, report, recovered)
 
 
+#: Dask configuration of the LocalCluster's workers (docs/batch.md gives the same for workers started
+#: by hand): non-daemonic, so that a worker may start the CasADi worker process (myoforce.backends);
+#: without the statistical profiler, whose thread samples the stack every 10 ms and so takes the GIL
+#: from a trial's many short Python calls (the synthetic trial with its report took 6.4-7.0 CPU s
+#: on a worker with it, 4.7-5.5 s without, 4.1-5.0 s in a plain process: one measurement on the loaded
+#: 2-core machine); the memory and system monitors at a slower pace for the same reason.
+WORKER_CONFIG = {"distributed.worker.daemon": False, "distributed.worker.profile.enabled": False,
+                 "distributed.worker.memory.monitor-interval": "1s", "distributed.admin.system-monitor.interval": "2s"}
+
+
 def _report_key(rows: list) -> str:
     """What the group report is made of: every trial's key, status and error (and the version)."""
     from ... import __version__
@@ -172,8 +182,7 @@ def _client(scheduler: str | None, workers: int):
 
     if scheduler is not None:
         return Client(scheduler, timeout="30s"), None
-    # non-daemonic workers may start the CasADi worker process (myoforce.backends); one thread each
-    with dask.config.set({"distributed.worker.daemon": False}):
+    with dask.config.set(WORKER_CONFIG):
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
                                silence_logs=logging.ERROR)
     return Client(cluster), cluster

@@ -171,7 +171,8 @@ def group_content(manifest, rows: list[dict]):
             for k in ("r", "xcorr", "concordance_percent"):
                 vals[k].append(mean.get(k))
             for g, pk in (e.get("peak_contact") or {}).items():
-                vals["peak:" + g.split("_on_")[0]].append(pk.get("peak_percent_bw"))
+                if _keep(g.split("_on_")[0], side):  # the analysed side's joints (and those of no side)
+                    vals["peak:" + g.split("_on_")[0]].append(pk.get("peak_percent_bw"))
             vals["compute_time_s"].append(e.get("compute_time_s"))
         entry["n_cycles"] = n
         cycles_of_subject[row["subject"]] += n

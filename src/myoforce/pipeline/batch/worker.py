@@ -169,7 +169,7 @@ def _pipeline(job: TrialJob, scale: dict | None, out: Path):
     return run_pipeline(job.model, trial, out=out, markers=markers, grf=t.grf, external_loads=t.external_loads,
                         kinematics=kinematics, static=job.static, config=job.config,
                         reference_contact=t.reference_contact, id_note=id_note, progress=False, scaled=scaled,
-                        session=worker_session(), report=job.trial_report)
+                        session=worker_session(), report_html=job.trial_report)
 
 
 def _name_final_folder(staged: Path, final: Path) -> None:
