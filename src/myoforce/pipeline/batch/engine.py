@@ -173,6 +173,12 @@ def _report_key(rows: list) -> str:
     return digest([__version__, [[r["key"], r["status"] == "failed", r.get("error")] for r in rows]])
 
 
+def _cost(job) -> float:
+    """A rough relative cost of a trial, only to order the submissions."""
+    size = lambda p: Path(p).stat().st_size if p and Path(p).is_file() else 1
+    return float(size(job.model)) * float(sum(size(f) for f in job.trial.files().values()) or 1)
+
+
 def _client(scheduler: str | None, workers: int):
     """A distributed Client of the scheduler at ``scheduler``, or of a new LocalCluster."""
     import logging
@@ -204,7 +210,10 @@ def _compute(plan: Plan, *, scheduler, workers: int, bar: BatchProgress) -> dict
             else:
                 scale_of[job.subject] = read_record(job.folder, SCALE_RECORD)
         futures = {}
-        for i, job in enumerate(plan.todo):
+        # longest first (a guess: model file size x input file sizes), so that no long trial is left
+        # for the end while the other workers idle
+        order = sorted(plan.todo, key=_cost, reverse=True)
+        for i, job in enumerate(order):
             f = client.submit(run_trial, job, scale_of.get(job.subject), pure=False, priority=-i,
                               key=f"trial-{job.subject}-{job.trial.name}-{job.key[:12]}")
             futures[f] = job
