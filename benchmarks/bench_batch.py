@@ -98,7 +98,7 @@ def write_manifest(work: Path, eq, gc, *, trial_report: bool = True) -> Path:
 def _reserve_actuators(model_path: Path, out: Path) -> Path | None:
     """CoordinateActuators where the batch's problem has reserves (none when the model has its own)."""
     from myoforce.backends import import_opensim
-    from myoforce.model.osim import ground_joint_coordinates, load_model
+    from myoforce.model.osim import floating_base_coordinates, load_model
 
     osim = import_opensim()
     m = load_model(model_path)
@@ -106,7 +106,7 @@ def _reserve_actuators(model_path: Path, out: Path) -> Path | None:
     acts = om.getActuators()
     if any(osim.CoordinateActuator.safeDownCast(acts.get(i)) is not None for i in range(acts.getSize())):
         return None  # GC5.osim: the study's 19 actuators
-    base = set(ground_joint_coordinates(om))
+    base = set(floating_base_coordinates(om))
     fs = osim.ForceSet()
     for c in m.coordinates:
         if c.locked or c.constrained:
@@ -124,7 +124,7 @@ def _reserve_actuators(model_path: Path, out: Path) -> Path | None:
 def prepare_opensim(work: Path, batch_out: Path, eq, gc) -> list[Path]:
     """One folder per trial with the TRC, GRF .mot, ExternalLoads .xml and the four setup files."""
     from myoforce.backends import import_opensim
-    from myoforce.contact._loads import prepare_external_loads
+    from myoforce.contact import prepare_external_loads
     from myoforce.io.c3d import read_c3d
     from myoforce.io.sto import read_sto
     from myoforce.io.trc import write_trc

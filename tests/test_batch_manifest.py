@@ -75,7 +75,7 @@ builtin = "synthetic"
     ('config = { emg = { prest = "x" } }\n[[subject]]\nname="s"\nmodel="m.osim"\n[[subject.trial]]\ntrial="t1.c3d"',
      "unknown key 'emg.prest'"),
     ('methods = ["so-XX"]\n[[subject]]\nname="s"\nmodel="m.osim"\n[[subject.trial]]\ntrial="t1.c3d"',
-     "unknown method(s) ['so-XX']"),
+     "unknown method 'so-XX'"),
     ('[[subject]]\nname="s"\nmodel="nope.osim"\n[[subject.trial]]\ntrial="t1.c3d"', "file not found"),
     ('[[subject]]\nname="s"\nmodel="m.osim"\n[[subject.trial]]\ntrial="zz*.c3d"', "matches no file"),
     ('[[subject]]\nname="s"\nmodel="m.osim"\nside="left"\n[[subject.trial]]\ntrial="t1.c3d"', "side must be"),

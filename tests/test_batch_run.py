@@ -120,7 +120,9 @@ def test_the_corrupt_trial_fails_alone_and_the_exit_status_counts_it(batch):
 def test_each_record_holds_the_input_checksums_config_and_version(batch):
     from myoforce import __version__
 
-    rec = json.loads((batch["out"] / "equinus" / "normal01_out" / RECORD).read_text())
+    run = json.loads((batch["out"] / "equinus" / "normal01_out" / RECORD).read_text())
+    assert run["command"] == "run" and "so-II/forces.sto" in run["files"]  # the trial folder is its run's
+    rec = run["batch"]
     trial = batch["d"] / "normal01_out.c3d"
     assert rec["inputs"]["trial"] == {"path": str(trial), "sha256": hashlib.sha256(trial.read_bytes()).hexdigest()}
     assert rec["myoforce"] == __version__ and rec["config"]["methods"] == ["so-II"]
@@ -157,6 +159,19 @@ def test_a_batch_trial_is_what_myoforce_run_writes(batch):
     assert (trial / "report.html").read_text().rstrip().endswith("</html>")
 
 
+def test_a_batch_trial_folder_is_its_runs_under_the_folder_rules(batch, tmp_path):
+    """``--overwrite`` (myoforce.pipeline.folders) removes exactly what a run owns: of a batch trial
+    folder, everything — its record lists every file, the batch's entry included in the record."""
+    import shutil
+
+    from myoforce.pipeline.folders import claim_folder
+
+    copy = tmp_path / "trial"
+    shutil.copytree(batch["out"] / "equinus" / "normal01_out", copy)
+    claim_folder(copy, "run", overwrite=True)
+    assert not any(copy.iterdir())
+
+
 def _example_model() -> str:
     from myoforce.examples import example_model_path
 
@@ -183,10 +198,10 @@ def test_a_rerun_skips_what_is_done_and_redoes_what_changed(batch):
     # a changed configuration of one subject: that subject's trial is computed again, the other is not
     changed = tmp / "changed.toml"
     changed.write_text(_manifest(d, None, 'config = { metrics = { onoff_threshold = 0.25 } }'))
-    old_key = json.loads((out / "example" / "synthetic" / RECORD).read_text())["key"]
+    old_key = json.loads((out / "example" / "synthetic" / RECORD).read_text())["batch"]["key"]
     res = run_batch(changed, out, workers=1, progress=False)
     assert (res.n_skipped, res.n_computed, res.n_failed) == (1, 1, 0)
-    new = json.loads((out / "example" / "synthetic" / RECORD).read_text())
+    new = json.loads((out / "example" / "synthetic" / RECORD).read_text())["batch"]
     assert new["key"] != old_key and new["config"]["onoff_threshold"] == 0.25
     metrics = json.loads((out / "example" / "synthetic" / "metrics.json").read_text())
     assert metrics["settings"]["onoff_threshold"] == 0.25

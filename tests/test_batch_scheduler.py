@@ -22,6 +22,7 @@ from pathlib import Path
 import pytest
 
 from myoforce.pipeline.batch import run_batch
+from myoforce.pipeline.batch.store import RECORD
 
 _SRC = Path(__file__).resolve().parents[1] / "src"
 
@@ -80,7 +81,7 @@ def test_a_batch_runs_on_an_existing_scheduler(cluster):
     assert len(workers) == 1 and workers[0]["pid"] != os.getpid()
     assert (workers[0]["model_loads"], workers[0]["model_reuses"]) == (1, 1)
     trial = tmp / "out" / "example" / "synthetic"
-    assert (trial / "so-II" / "forces.sto").is_file() and (trial / "batch_record.json").is_file()
+    assert (trial / "so-II" / "forces.sto").is_file() and (trial / RECORD).is_file()
     # computed by the scheduler's worker, not in this process
     rec = json.loads((trial / "metrics.json").read_text())
     assert rec["methods"]["so-II"]["status"] == "ok"

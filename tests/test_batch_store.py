@@ -6,14 +6,21 @@ from __future__ import annotations
 
 import multiprocessing
 
-from myoforce.pipeline.batch.store import RECORD, file_lock, publish, recover, staging_dir, trial_dir
+import json
+
+import pytest
+
+from myoforce.pipeline.batch.store import (RECORD, claim_batch_folder, commit_batch_folder, file_lock, publish,
+                                           recover, staging_dir, trial_dir, trial_record)
+from myoforce.pipeline.folders import OutputFolderError
 
 
 def _folder(path, text: str, record: bool = True):
+    """A trial folder as a run writes it: forces.sto, then (finished) the run's record listing it."""
     path.mkdir(parents=True)
     (path / "forces.sto").write_text(text)
     if record:
-        (path / RECORD).write_text("{}")
+        (path / RECORD).write_text(json.dumps({"command": "run", "files": ["forces.sto"], "batch": {"key": text}}))
     return path
 
 
@@ -24,6 +31,41 @@ def test_publish_replaces_a_finished_folder_only_with_a_complete_one(tmp_path):
     publish(staged, final)
     assert (final / "forces.sto").read_text() == "new" and not staged.exists()
     assert not staged.with_name("t.replaced").exists()
+    assert trial_record(final) == {"key": "new"}
+
+
+def test_publish_never_replaces_a_folder_holding_files_its_run_did_not_write(tmp_path):
+    # folders' rule: only what a run recorded as its own is replaced; a user's file stops the batch
+    final = _folder(trial_dir(tmp_path, "s", "t"), "old")
+    (final / "my_notes.txt").write_text("mine")
+    staged = _folder(staging_dir(tmp_path, "s", "t"), "new")
+    with pytest.raises(OutputFolderError, match="my_notes.txt"):
+        publish(staged, final)
+    assert (final / "my_notes.txt").read_text() == "mine" and (final / "forces.sto").read_text() == "old"
+    assert staged.is_dir()  # nothing moved
+    (final / RECORD).unlink()  # a folder without a run's record is not a run's at all
+    (final / "my_notes.txt").unlink()
+    with pytest.raises(OutputFolderError, match="forces.sto"):
+        publish(staged, final)
+
+
+def test_the_batch_folder_is_an_empty_one_or_an_earlier_batchs(tmp_path):
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "data.c3d").write_text("x")
+    with pytest.raises(OutputFolderError, match="other files"):
+        claim_batch_folder(other, "m.toml")
+    assert sorted(p.name for p in other.iterdir()) == ["data.c3d"]
+    out = tmp_path / "out"
+    claim_batch_folder(out, "m.toml")                    # new: recorded at once (a killed batch resumes)
+    assert json.loads((out / RECORD).read_text())["command"] == "batch"
+    (out / "batch_summary.csv").write_text("s")
+    _folder(trial_dir(out, "s", "t"), "done")
+    claim_batch_folder(out, "m.toml")                    # an earlier batch's: taken as it is
+    commit_batch_folder(out, "m.toml", [trial_dir(out, "s", "t")])
+    rec = json.loads((out / RECORD).read_text())
+    # the batch owns its summary; the trial folder's files are its run's (their own record)
+    assert rec["files"] == ["batch_summary.csv"] and rec["trials"] == ["s/t"]
 
 
 def test_recover_completes_a_move_cut_between_the_two_renames(tmp_path):

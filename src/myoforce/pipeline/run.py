@@ -24,7 +24,7 @@ import numpy as np
 from ..data import Events, Kinematics, ProvenanceStep, TimeSeries
 from .config import GRAVITY, RunConfig
 from .cycles import choose_sides, model_sides
-from .folders import claim_folder
+from .folders import FolderClaim, claim_folder
 from .flags import partial_body_reason
 from .gait_events import peak_ground_reaction, run_events
 from .inputs import trial_inputs
@@ -36,7 +36,7 @@ from .results import MethodResult, RunResult
 from .stages import (body_mass, contact_stage, dynamics_stage, emg_envelopes, geometry_stage,
                      kinematics_stage, model_frame, muscle_kinematics, scale_stage, solve_method)
 
-__all__ = ["run_pipeline", "run_demo", "write_outputs", "versions", "DEMO_ID_NOTE"]
+__all__ = ["run_pipeline", "run_record", "run_demo", "write_outputs", "versions", "DEMO_ID_NOTE"]
 
 
 def versions() -> dict[str, str]:
@@ -86,10 +86,16 @@ def write_outputs(result: RunResult, out: Path, *, report_html: bool = True) -> 
         write_report(out / "report.html", content)
 
 
+def run_record(result: RunResult) -> dict:
+    """What a run's folder record (:mod:`myoforce.pipeline.folders`) says besides its files."""
+    return {"trial": result.metrics["trial"], "model": result.model_path, "methods": list(result.config.methods)}
+
+
 def run_pipeline(model, trial=None, *, out, markers=None, grf=None, external_loads=None, kinematics=None,
                  static=None, config: RunConfig | None = None, reference_contact=None,
                  id_note: str | None = None, progress: bool | None = True, overwrite: bool = False,
-                 ignore_extra_coordinates: bool = False, scaled=None, session=None, report_html: bool = True) -> RunResult:
+                 ignore_extra_coordinates: bool = False, scaled=None, session=None, report_html: bool = True,
+                 claim: FolderClaim | None = None) -> RunResult:
     """Run every stage on one trial and write the report and its files into ``out``.
 
     Parameters
@@ -128,6 +134,10 @@ def run_pipeline(model, trial=None, *, out, markers=None, grf=None, external_loa
         (:class:`~myoforce.pipeline.session.ModelSession`); None: loaded for this run.
     report_html : bool, default True
         Write report.html (``myoforce batch`` with ``trial_report = false`` writes every other file).
+    claim : FolderClaim, optional
+        ``out`` already claimed by the caller, who commits it when it has finished the folder, with
+        :func:`run_record` and its own entries (``myoforce batch``: the trial's input checksums,
+        docs/batch.md); ``overwrite`` is then not used. None: claimed here, committed at the end.
 
     Returns
     -------
@@ -141,7 +151,9 @@ def run_pipeline(model, trial=None, *, out, markers=None, grf=None, external_loa
 
     config = config or RunConfig()
     out = Path(out)
-    claim = claim_folder(out, "run", overwrite=overwrite)
+    own_claim = claim is None
+    if own_claim:
+        claim = claim_folder(out, "run", overwrite=overwrite)
     bar = Progress(8 + len(config.methods) * 2, "myoforce", enabled=progress)
     seconds: dict[str, float] = {}
     steps: list[ProvenanceStep] = []
@@ -274,10 +286,12 @@ def run_pipeline(model, trial=None, *, out, markers=None, grf=None, external_loa
                            partial_body=partial_body_reason(profile))
         metrics["provenance"] = [jsonable(s.as_dict()) for s in steps]
         timed("report", write_outputs, result, out, report_html=report_html)
-        claim.commit(trial=metrics["trial"], model=model_path, methods=list(config.methods))
+        if own_claim:
+            claim.commit(**run_record(result))
         return result
     except BaseException:
-        claim.abandon()
+        if own_claim:
+            claim.abandon()
         raise
     finally:
         bar.close()

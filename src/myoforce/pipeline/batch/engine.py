@@ -19,7 +19,8 @@ from pathlib import Path
 
 from .manifest import Manifest, load_manifest
 from .plan import Plan, make_plan
-from .store import SCALE_RECORD, BatchLockedError, file_lock, read_record, recover
+from .store import (SCALE_RECORD, BatchLockedError, claim_batch_folder, commit_batch_folder, file_lock, read_record,
+                    recover)
 
 __all__ = ["run_batch", "BatchResult", "BatchProgress"]
 
@@ -115,6 +116,8 @@ def run_batch(manifest, out, *, workers: int | None = None, scheduler: str | Non
     ------
     InputFileError
         An invalid manifest (nothing is computed).
+    OutputFolderError
+        ``out`` holds files that are not an earlier batch's (:mod:`myoforce.pipeline.folders`).
     BatchLockedError
         Another batch is writing into ``out``.
     """
@@ -126,7 +129,7 @@ def run_batch(manifest, out, *, workers: int | None = None, scheduler: str | Non
     if workers is not None and (not isinstance(workers, int) or workers < 1):
         raise ValueError(f"workers must be a positive integer, got {workers!r}")
     out = Path(out).resolve()
-    out.mkdir(parents=True, exist_ok=True)
+    claim_batch_folder(out, manifest.source)
     with file_lock(out / ".batch.lock", blocking=False) as held:
         if not held:
             raise BatchLockedError(f"{out}: another myoforce batch is writing into this folder")
@@ -150,6 +153,7 @@ def run_batch(manifest, out, *, workers: int | None = None, scheduler: str | Non
         csv_path, json_path = write_summary(out, manifest, rows, seconds=time.perf_counter() - t_start,
                                             extra={"group_report_key": report_key if group_report else None,
                                                    "workers": workers_info})
+        commit_batch_folder(out, manifest.source, [job.folder for job in plan.trials])
     n_failed = sum(r["status"] == "failed" for r in rows)
     return BatchResult(out, len(plan.trials), len(plan.done), len(outcomes), n_failed,
                        time.perf_counter() - t_start, rows, csv_path, json_path, report, recovered)

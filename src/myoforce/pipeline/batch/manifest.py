@@ -189,16 +189,10 @@ def _config_values(source: str, value, base: Path, where: str) -> dict:
 
 
 def _make_config(source: str, values: dict, where: str) -> RunConfig:
-    from ...solvers.registry import SOLVERS
-
-    try:
-        config = RunConfig(**values, source=f"{source} [{where}]")
+    try:  # RunConfig resolves the method names (case-insensitive; an unknown one raises, with a suggestion)
+        return RunConfig(**values, source=f"{source} [{where}]")
     except (ValueError, TypeError) as exc:
         raise InputFileError(source, f"{where}: {exc}") from None
-    unknown = [m for m in config.methods if m not in SOLVERS]
-    if unknown:
-        raise InputFileError(source, f"{where}: unknown method(s) {unknown}; registered: {', '.join(SOLVERS)}")
-    return config
 
 
 def _path(source: str, base: Path, value: str, where: str) -> str:

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .manifest import BUILTIN_MODEL, Manifest, SubjectSpec, TrialSpec
-from .store import RECORD, SCALE_RECORD, digest, read_record, sha256_file, trial_dir
+from .store import SCALE_RECORD, digest, read_record, sha256_file, trial_dir, trial_record
 
 __all__ = ["ScaleJob", "TrialJob", "Plan", "make_plan"]
 
@@ -128,7 +128,7 @@ def make_plan(manifest: Manifest, out) -> Plan:
             job = TrialJob(s.name, t, model, config, s.mass, s.side, s.static, manifest.trial_report, out,
                            digest(rec), rec)
             trials.append(job)
-            have = read_record(job.folder, RECORD)
+            have = trial_record(job.folder)
             if have is not None and have.get("key") == job.key:
                 done.add(job.label)
     return Plan(tuple(scales), tuple(trials), frozenset(done))

@@ -2,19 +2,27 @@
 
 ::
 
+    OUT/.myoforce-outputs.json                                         (the batch's folder record)
     OUT/batch_summary.csv, OUT/batch_summary.json, OUT/group_report.html
     OUT/<subject>/scaled_model.osim, OUT/<subject>/scale_record.json   (subjects with a static trial)
     OUT/<subject>/<trial>/...                                          (as myoforce run writes them)
-    OUT/<subject>/<trial>/batch_record.json                            (written last: the trial is done)
+    OUT/<subject>/<trial>/.myoforce-outputs.json                       (written last: the trial is done)
     OUT/.staging/<subject>/<trial>/                                    (a trial being computed)
     OUT/.staging/<subject>/<trial>.lock                                (held while it is computed)
 
-A trial is computed into its staging folder; its record (input checksums, configuration, myoforce
-version and the key made of them) is written into it last, then the folder replaces the finished one
-in two renames. A finished trial is therefore never partly overwritten: until the new folder is
-complete the old one stays where it was, and :func:`recover` puts back the newest complete folder
-when the batch was killed between the two renames. A trial is *done* when its folder's record has
-the key the manifest gives now.
+Ownership follows :mod:`myoforce.pipeline.folders`, with one record per folder. A trial folder is
+its run's: the run's record (command ``run``, the files it wrote) with a ``batch`` entry (input
+checksums, configuration, myoforce version and the key made of them). The batch folder's own record
+(command ``batch``) lists the batch's files (summary, group report, the subjects' scaling), not those
+of the trial folders, which their records own. A batch writes only into an empty folder or an earlier
+batch's; it replaces a trial folder only when that folder holds nothing but its run's files (anything
+else: :class:`~myoforce.pipeline.folders.OutputFolderError` for that trial, nothing removed).
+
+A trial is computed into its staging folder; its record is written into it last, then the folder
+replaces the finished one in two renames. A finished trial is therefore never partly overwritten:
+until the new folder is complete the old one stays where it was, and :func:`recover` puts back the
+newest complete folder when the batch was killed between the two renames. A trial is *done* when
+its folder's record has the key the manifest gives now (:func:`trial_record`).
 """
 
 from __future__ import annotations
@@ -28,11 +36,12 @@ import shutil
 from pathlib import Path
 
 from ...errors import MyoforceError
+from ..folders import RECORD, FolderClaim, OutputFolderError, claim_folder
 
 __all__ = ["RECORD", "SCALE_RECORD", "STAGING", "sha256_file", "digest", "read_record", "write_record",
-           "trial_dir", "staging_dir", "publish", "recover", "file_lock", "BatchLockedError"]
+           "trial_record", "check_replaceable", "claim_batch_folder", "commit_batch_folder", "trial_dir",
+           "staging_dir", "publish", "recover", "file_lock", "BatchLockedError"]
 
-RECORD = "batch_record.json"
 SCALE_RECORD = "scale_record.json"
 STAGING = ".staging"
 _REPLACED = ".replaced"
@@ -64,10 +73,63 @@ def read_record(folder, name: str = RECORD) -> dict | None:
         return None
 
 
-def write_record(folder, record: dict, name: str = RECORD) -> Path:
+def write_record(folder, record: dict, name: str = SCALE_RECORD) -> Path:
     from ..outputs import write_json
 
     return write_json(Path(folder) / name, record)
+
+
+def trial_record(folder) -> dict | None:
+    """The ``batch`` entry of a trial folder's run record (None: not a finished batch trial)."""
+    rec = read_record(folder)
+    entry = rec.get("batch") if isinstance(rec, dict) and rec.get("command") == "run" else None
+    return entry if isinstance(entry, dict) else None
+
+
+def check_replaceable(final: Path) -> None:
+    """Raise :class:`~myoforce.pipeline.folders.OutputFolderError` when the existing trial folder
+    ``final`` holds anything but its run's files (those its record lists, and the record): the batch
+    would lose them by replacing the folder."""
+    if not final.exists():
+        return
+    if not final.is_dir():
+        raise OutputFolderError(final, "exists and is a file; a trial's outputs are a folder")
+    rec = read_record(final)
+    owned = set(rec.get("files", [])) if isinstance(rec, dict) and rec.get("command") == "run" else set()
+    other = sorted(p.relative_to(final).as_posix() for p in final.rglob("*")
+                   if (p.is_file() or p.is_symlink()) and p.name != RECORD and p.relative_to(final).as_posix() not in owned)
+    if other:
+        raise OutputFolderError(final, f"holds {len(other)} file(s) no myoforce run wrote (e.g. {other[0]}); the batch replaces a trial folder only when it holds "
+                                       "nothing but a run's outputs: move them away")
+
+
+def claim_batch_folder(out: Path, manifest_source: str) -> None:
+    """Take ``out`` for a batch (:mod:`myoforce.pipeline.folders`): an absent or empty folder, whose record
+    is written at once (so that a killed batch is resumed), or an earlier batch's folder, taken as it is.
+
+    Raises
+    ------
+    OutputFolderError
+        ``out`` holds anything else (a run's outputs, other files).
+    """
+    rec = read_record(out)
+    if isinstance(rec, dict) and rec.get("command") == "batch":
+        return
+    claim_folder(out, "batch").commit(manifest=manifest_source)
+
+
+def commit_batch_folder(out: Path, manifest_source: str, trial_folders) -> Path:
+    """Record the batch's own files in ``out``'s record: all but the trial folders' (their records own
+    them), the staging area and the lock."""
+    def files(folder: Path) -> set[str]:
+        return {p.relative_to(out).as_posix() for p in folder.rglob("*") if p.is_file() or p.is_symlink()}
+
+    others = {".batch.lock"} | (files(out / STAGING) if (out / STAGING).is_dir() else set())
+    for d in trial_folders:
+        if Path(d).is_dir():
+            others |= files(Path(d))
+    return FolderClaim(out, "batch", before=others).commit(
+        manifest=manifest_source, trials=sorted(Path(d).relative_to(out).as_posix() for d in trial_folders))
 
 
 def trial_dir(out, subject: str, trial: str) -> Path:
@@ -79,7 +141,9 @@ def staging_dir(out, subject: str, trial: str) -> Path:
 
 
 def publish(staged: Path, final: Path) -> None:
-    """Move the complete ``staged`` folder to ``final``, replacing a previous one (two renames)."""
+    """Move the complete ``staged`` folder to ``final``, replacing a previous one (two renames) that
+    holds only its run's files (:func:`check_replaceable`)."""
+    check_replaceable(final)
     final.parent.mkdir(parents=True, exist_ok=True)
     replaced = staged.with_name(staged.name + _REPLACED)
     if replaced.exists():

@@ -23,7 +23,7 @@ import time
 from pathlib import Path
 
 from .plan import Plan
-from .store import RECORD, read_record
+from .store import trial_record
 
 __all__ = ["summary_rows", "write_summary", "CSV_COLUMNS"]
 
@@ -45,7 +45,7 @@ def summary_rows(plan: Plan, outcomes: dict) -> list[dict]:
             rows.append(row)
             continue
         row["status"] = "ok" if row["computed"] else "skipped"
-        record = read_record(job.folder, RECORD) or {}
+        record = trial_record(job.folder) or {}
         row["seconds"] = record.get("seconds")
         row["warnings"] = record.get("warnings", [])
         try:

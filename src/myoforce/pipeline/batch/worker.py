@@ -20,8 +20,10 @@ import warnings
 from pathlib import Path
 
 from ...data import ProvenanceStep
+from ..folders import claim_folder
+from ..run import run_record
 from .plan import ScaleJob, TrialJob
-from .store import (RECORD, SCALE_RECORD, file_lock, publish, read_record, staging_dir, write_record)
+from .store import SCALE_RECORD, check_replaceable, file_lock, publish, read_record, staging_dir, trial_record, write_record
 
 __all__ = ["scale_subject", "run_trial", "worker_session", "worker_info"]
 
@@ -114,25 +116,27 @@ def run_trial(job: TrialJob, scale: dict | None = None) -> dict:
     staged = staging_dir(job.out, job.subject, job.trial.name)
     base = {"subject": job.subject, "trial": job.trial.name, "worker": os.getpid()}
     with _LOCK, file_lock(staged.with_name(staged.name + ".lock")):
-        have = read_record(final)
+        have = trial_record(final)
         if have is not None and have.get("key") == job.key:
             return dict(base, status="done", seconds=0.0)
         if staged.exists():
             shutil.rmtree(staged)
-        staged.mkdir(parents=True)
         if scale is not None and "error" in scale:  # the subject's scaling failed: each of its trials says so
-            shutil.rmtree(staged, ignore_errors=True)
             return dict(base, status="failed", seconds=0.0, error_type=scale["error_type"],
                         error=f"scaling subject {job.subject!r} failed: {scale['error']}")
         try:
+            check_replaceable(final)  # before computing: a folder with other files is never replaced
+            claim = claim_folder(staged, "run")
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always")
-                result = _pipeline(job, scale, staged)
+                result = _pipeline(job, scale, staged, claim)
             _name_final_folder(staged, final)
             seconds = round(time.perf_counter() - t0, 3)
             failed = [r.method for r in result.methods if r.status == "failed"]
-            write_record(staged, dict(job.record, key=job.key, seconds=seconds,
-                                      warnings=sorted({f"{w.category.__name__}: {w.message}" for w in caught})))
+            # the run's record, with the batch's entry, written last: the staged folder is complete
+            claim.commit(**run_record(result), batch=dict(
+                job.record, key=job.key, seconds=seconds,
+                warnings=sorted({f"{w.category.__name__}: {w.message}" for w in caught})))
             publish(staged, final)
         except Exception as exc:
             shutil.rmtree(staged, ignore_errors=True)
@@ -141,7 +145,7 @@ def run_trial(job: TrialJob, scale: dict | None = None) -> dict:
     return dict(base, status="ok", seconds=seconds, failed_methods=failed)
 
 
-def _pipeline(job: TrialJob, scale: dict | None, out: Path):
+def _pipeline(job: TrialJob, scale: dict | None, out: Path, claim):
     """``run_pipeline`` on the trial with the subject's scaled model and this worker's session."""
     from dataclasses import replace
 
@@ -169,7 +173,7 @@ def _pipeline(job: TrialJob, scale: dict | None, out: Path):
     return run_pipeline(job.model, trial, out=out, markers=markers, grf=t.grf, external_loads=t.external_loads,
                         kinematics=kinematics, static=job.static, config=job.config,
                         reference_contact=t.reference_contact, id_note=id_note, progress=False, scaled=scaled,
-                        session=worker_session(), report_html=job.trial_report)
+                        session=worker_session(), report_html=job.trial_report, claim=claim)
 
 
 def _name_final_folder(staged: Path, final: Path) -> None:
