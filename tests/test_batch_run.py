@@ -101,7 +101,9 @@ def _normalized(path: Path, folders: dict[str, str]):
 
 
 def test_the_corrupt_trial_fails_alone_and_the_exit_status_counts_it(batch):
-    assert batch["rc"] == 1, batch["stderr"]
+    assert batch["rc"] == 3, batch["stderr"]  # myoforce.cli.status.INCOMPLETE; the last line says how many
+    assert batch["stderr"].rstrip().splitlines()[-1] == \
+        "myoforce batch: incomplete: 1 of 3 trials failed (batch_summary.csv)"
     rows = {(r["subject"], r["trial"]): r for r in _summary(batch["out"])}
     bad = rows[("equinus", "corrupt_out")]
     assert bad["trial_status"] == "failed" and bad["error_type"] == "InputFileError"

@@ -3,17 +3,15 @@
     myoforce batch MANIFEST.toml --out DIR [--workers N] [--scheduler tcp://host:port] [--no-progress]
 
 writes DIR/<subject>/<trial>/ (as myoforce run), DIR/batch_summary.{csv,json} and DIR/group_report.html.
-A rerun skips the trials that are done and unchanged. Exit status: 0 when every trial is done, else the
-number of failed trials (at most 125); 1 with an error line when the batch cannot run at all.
+A rerun skips the trials that are done and unchanged. Exit status (myoforce.cli.status): 0 when every
+trial is done and complete; 3 (incomplete) when trials failed or methods failed inside trials, the last
+line on stderr saying how many; 1 with an error line when the batch cannot run at all.
 Everything it does is :func:`myoforce.pipeline.batch.run_batch` (one Python call).
 """
 
 from __future__ import annotations
 
-__all__ = ["add_parser", "run", "MAX_EXIT"]
-
-#: The exit status is the number of failed trials, capped here (126-255 mean other things to shells).
-MAX_EXIT = 125
+__all__ = ["add_parser", "run"]
 
 
 def add_parser(subparsers) -> None:
@@ -33,6 +31,7 @@ def run(args) -> int:
     import sys
 
     from ..pipeline.batch import run_batch
+    from .status import OK, incomplete
 
     if args.workers is not None and args.scheduler is not None:
         raise ValueError("--workers is for the local cluster; with --scheduler the cluster's workers are used")
@@ -49,4 +48,12 @@ def run(args) -> int:
     for r in result.failed:
         print(f"myoforce batch: failed: {r['subject']}/{r['trial']}: {r.get('error_type')}: {r.get('error')}",
               file=sys.stderr)
-    return min(result.n_failed, MAX_EXIT)
+    methods = [f"{r['subject']}/{r['trial']} {m}" for r in result.rows if r["status"] != "failed"
+               for m, e in (r.get("methods") or {}).items() if e.get("status") == "failed"]
+    for name in methods:
+        print(f"myoforce batch: method failed: {name} (see the trial's report)", file=sys.stderr)
+    if not result.n_failed and not methods:
+        return OK
+    reason = [f"{result.n_failed} of {result.n_trials} trials failed"] if result.n_failed else []
+    reason += [f"{len(methods)} method(s) failed inside finished trials"] if methods else []
+    return incomplete("batch", "; ".join(reason) + " (batch_summary.csv)")
