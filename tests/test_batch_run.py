@@ -139,7 +139,7 @@ def test_a_batch_trial_is_what_myoforce_run_writes(batch):
     """The same trial through ``myoforce run --static`` (its own scaling, no session)."""
     d, out = batch["d"], batch["out"]
     config = batch["tmp"] / "run.toml"
-    config.write_text('methods = ["so-II"]\n[emg]\nabove_nyquist = "clip"\n')
+    config.write_text('methods = ["so-II"]\n[emg]\nabove_nyquist = "clip"\n[trial]\nside = "r"\n')
     run_out = batch["tmp"] / "run"
     rc, _, _ = _cli(["run", "--model", _example_model(), "--trial", str(d / "normal01_out.c3d"),
                      "--static", str(d / "static01_out.c3d"), "--config", str(config), "--out", str(run_out),

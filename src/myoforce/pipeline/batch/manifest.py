@@ -238,6 +238,8 @@ def _subject(source: str, sub, i: int, base: Path, batch_values: dict) -> Subjec
     dup = sorted(n for n, c in seen.items() if c > 1)
     if dup:
         raise InputFileError(source, f"{where}: trial names {dup} occur twice (give name = ... per trial)")
+    if side is not None and config.side in (None, "auto"):  # the run's analysed side (RunConfig.side, trial.side)
+        config = config.replace(side=side)
     return SubjectSpec(name, model, config, tuple(trials), static=files.get("static"),
                        mass=None if mass is None else float(mass), side=side,
                        scale_setup=files.get("scale_setup"), marker_set=files.get("marker_set"))
