@@ -24,6 +24,23 @@ def pytest_configure(config):
     import_opensim()
 
 
+@pytest.fixture(scope="session")
+def chromium() -> list[str]:
+    """Headless Chromium (Debian's ``chromium``) as a command: the executable and its flags (no
+    sandbox, GPU or network in the container). Skips without it; fails instead when CI=true, so that
+    CI always renders the reports."""
+    import shutil
+
+    exe = shutil.which("chromium") or shutil.which("chromium-browser")
+    if exe is None:
+        reason = "chromium not installed (apt-get install -y chromium)"
+        if os.environ.get("CI", "").lower() == "true":
+            pytest.fail(f"CI=true but {reason}")
+        pytest.skip(reason)
+    return [exe, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+            "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+
+
 def shared_data_root() -> Path:
     env = os.environ.get("MYOFORCE_SHARED_DATA")
     return Path(env) if env else _REPO.parent / "shared" / "data"

@@ -293,26 +293,15 @@ def test_killing_worker_and_client_then_rerunning_gives_the_uninterrupted_output
 
 
 # ------------------------------------------------------------------------------------ the group report
-_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-          "--disable-background-networking", "--disable-component-update", "--disable-sync"]
-
-
-def test_the_group_report_opens_in_headless_chromium(batch):
+def test_the_group_report_opens_in_headless_chromium(batch, chromium):
     import base64
     import re
-    import shutil
 
-    exe = shutil.which("chromium") or shutil.which("chromium-browser")
-    if exe is None:
-        reason = "chromium not installed (apt-get install -y chromium)"
-        if os.environ.get("CI", "").lower() == "true":
-            pytest.fail(f"CI=true but {reason}")
-        pytest.skip(reason)
     report = batch["out"] / "group_report.html"
     text = report.read_text(encoding="utf-8")
     for ref in re.findall(r'(?:src|href)=["\']([^"\']+)', text):
         assert ref.startswith(("data:", "#")), ref  # self-contained
-    dom = subprocess.run([exe, *_FLAGS, f"--user-data-dir={batch['tmp'] / 'chromium'}", "--virtual-time-budget=5000",
+    dom = subprocess.run([*chromium, f"--user-data-dir={batch['tmp'] / 'chromium'}", "--virtual-time-budget=5000",
                           "--dump-dom", report.resolve().as_uri()], check=True, capture_output=True, timeout=180,
                          text=True).stdout
     assert 'data-loaded="yes"' in dom

@@ -18,9 +18,7 @@ from __future__ import annotations
 import base64
 import contextlib
 import io
-import os
 import re
-import shutil
 import subprocess
 
 import numpy as np
@@ -28,19 +26,7 @@ import pytest
 
 from myoforce.cli import main
 
-_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-          "--disable-background-networking", "--disable-component-update", "--disable-sync"]
 STANCE_RGB = (0xE8, 0xEE, 0xF7)  # report/figures.py STANCE_COLOR
-
-
-def _chromium() -> str:
-    exe = shutil.which("chromium") or shutil.which("chromium-browser")
-    if exe is None:
-        reason = "chromium not installed (apt-get install -y chromium)"
-        if os.environ.get("CI", "").lower() == "true":
-            pytest.fail(f"CI=true but {reason}")
-        pytest.skip(reason)
-    return exe
 
 
 def _cli(*argv) -> str:
@@ -51,9 +37,9 @@ def _cli(*argv) -> str:
     return out.getvalue()
 
 
-def _render(exe, path, tmp, name, screenshot=False):
+def _render(chromium, path, tmp, name, screenshot=False):
     url = path.resolve().as_uri()
-    common = [exe, *_FLAGS, f"--user-data-dir={tmp / ('profile-' + name)}", "--virtual-time-budget=8000"]
+    common = [*chromium, f"--user-data-dir={tmp / ('profile-' + name)}", "--virtual-time-budget=8000"]
     png = tmp / f"{name}.png"
     if screenshot:  # one page is enough to see that the plots are painted
         subprocess.run([*common, f"--screenshot={png}", "--window-size=1200,9000", url],
@@ -64,8 +50,8 @@ def _render(exe, path, tmp, name, screenshot=False):
 
 
 @pytest.fixture(scope="module")
-def rendered(shared_data, tmp_path_factory):
-    exe = _chromium()
+def rendered(shared_data, tmp_path_factory, chromium):
+    exe = chromium  # the command (tests/conftest.py)
     from myoforce.examples import example_model_path
 
     s01 = shared_data("opensim-gait2392-subject01")
