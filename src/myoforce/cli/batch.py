@@ -16,7 +16,8 @@ __all__ = ["add_parser", "run"]
 
 def add_parser(subparsers) -> None:
     p = subparsers.add_parser("batch", help="a cohort manifest on dask.distributed: resumable, group report",
-                              description=__doc__.split("\n\n")[0])
+                              description="Every trial of a cohort manifest on dask.distributed (a local cluster or "
+                                          "--scheduler), resumable, with a cohort summary and a group report.")
     p.add_argument("manifest", metavar="MANIFEST.toml", help="the batch manifest (docs/batch.md)")
     p.add_argument("--out", required=True, metavar="DIR", help="batch folder (created; a rerun resumes it)")
     p.add_argument("--workers", type=int, default=None, metavar="N",
