@@ -43,7 +43,8 @@ __all__ = [
     "DATASET", "TRIALS", "BODY_WEIGHT", "LOWPASS", "KNEE", "MYOFORCE_METHODS", "N_SAMPLES", "KNEE_GROUPS",
     "PreparedTrial", "POLICY_KW", "default_cache", "trial_paths", "gait_cycle", "prepare_trial",
     "solve_myoforce", "reserve_info", "opensim_static_optimization", "coupled_in_radians", "read_opensim_forces", "knee_contact",
-    "opensim_kinematics", "compare", "dump_json", "contributions",
+    "opensim_kinematics", "compare", "dump_json", "contributions", "normalize_knee", "EMG_METHODS", "emg_trial",
+    "solve_emg_method",
 ]
 
 DATASET = "knee-grand-challenge-GC5-PS"
@@ -54,6 +55,10 @@ LOWPASS = 6.0
 KNEE = "walker_knee_l"
 #: Methods myoforce solves in-process; "so-opensim" is OpenSim's own StaticOptimization.
 MYOFORCE_METHODS = ("so-I", "so-II", "so-III", "so-IV")
+#: Methods that read a calibrated EMG-driven model (``--emg-params``): the muscle problem of
+#: :func:`myoforce.pipeline.emg_driven.emg_driven_problem` (every muscle, one unbounded reserve per
+#: coordinate: the moment error), the contact loads of :func:`myoforce.pipeline.emg_driven.emg_driven_contact`.
+EMG_METHODS = ("emg-driven", "emg-assisted")
 N_SAMPLES = 101
 
 
@@ -312,6 +317,12 @@ def knee_contact(model, kinematics, forces, grf: Path, cycle, *, lowpass: float 
         cf = joint_reaction_forces(model, kinematics, forces, external_loads=grf, grf_lowpass=lowpass,
                                    joints=[KNEE], frame="child")
         comp = knee_compartment_forces(cf)
+    return normalize_knee(cf, comp, cycle)
+
+
+def normalize_knee(cf, comp, cycle) -> dict:
+    """The curves of :func:`knee_contact` from ContactForces ``cf`` (knee on the tibia, tibial frame)
+    and its compartments ``comp``, time-normalised over ``cycle`` (101 samples)."""
     F = cf.force(KNEE)
     M = cf.moment(KNEE)
     t = cf.loads.time
@@ -393,3 +404,29 @@ def contributions(model, kinematics, forces, grf: Path, cycle, *, lowpass: float
     for g, names in groups.items():
         out[g] = knee_contact(model, kinematics, only(set(names)), grf, cycle, lowpass=lowpass)["axial"] - base
     return out
+
+
+def emg_trial(model, data: Path, trial: str, params):
+    """The EMG-driven prediction of one trial and its whole-model muscle problem.
+
+    ``myoforce emg-driven predict``'s preparation (:func:`myoforce.pipeline.emg_driven.predict_emg_driven`:
+    C3D EMG envelopes, IK and GRF files, the time offset from the TRC) with the calibrated
+    ``params``; the problem: :func:`myoforce.pipeline.emg_driven.emg_driven_problem` with every muscle.
+    Returns (EMGDrivenPredictionResult, MuscleProblem).
+    """
+    from myoforce.pipeline.emg_driven import emg_driven_problem, predict_emg_driven
+
+    res = predict_emg_driven(params, trial_paths(data, trial)["c3d"], model=model)
+    problem, _ = emg_driven_problem(model, res.prepared)
+    return res, problem
+
+
+def solve_emg_method(model, res, problem, method: str, params, cycle, **options):
+    """(knee curves as :func:`knee_contact`, MuscleSolution) of an EMG method on :func:`emg_trial`'s problem."""
+    from myoforce.pipeline.emg_driven import emg_driven_contact
+    from myoforce.solvers import make_solver
+
+    sol = make_solver(method, parameters=params, **options).solve(problem)
+    jc = emg_driven_contact(model, res.prepared, problem, sol, joints=[KNEE],
+                            lowpass=params.options.get("lowpass_hz", LOWPASS))
+    return normalize_knee(jc.contact, jc.compartments, cycle), sol

@@ -1,7 +1,11 @@
 """Left-knee contact force of GC5 subject PS vs the instrumented tibial tray (eTibia), 5 trials.
 
     python validation/gc5_knee_contact.py [--out DIR] [--cache DIR] [--methods so-II,so-opensim,...]
-        [--model GC5|Rajagopal2015-scaled] [--data DIR]
+        [--model GC5|Rajagopal2015-scaled] [--data DIR] [--emg-params params.json]
+
+``emg-driven`` and ``emg-assisted`` among ``--methods`` read the EMG-driven model calibrated on
+ss1, ss3 and ss8 with the same model (``myoforce emg-driven calibrate``, ``--emg-params``); the
+script then also prints the EMG-driven knee-moment agreement with inverse dynamics per trial.
 
 Prints one table per compared quantity and writes DIR/gc5_knee_contact.json with every number
 (per trial, per method: Pearson r, RMSE in N and %BW, error at the measured peak, peaks) and the
@@ -45,6 +49,9 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=Path("validation_out"))
     ap.add_argument("--contributions", default="so-II",
                     help="methods for the per-muscle-group decomposition of the axial knee force ('' for none)")
+    ap.add_argument("--emg-params", type=Path, default=None,
+                    help="EMG-driven parameters (myoforce emg-driven calibrate on ss1, ss3, ss8 with --model), "
+                         "needed by the methods emg-driven and emg-assisted")
     args = ap.parse_args(argv)
 
     from myoforce.model.osim import load_model
@@ -58,6 +65,14 @@ def main(argv=None) -> int:
     trials = [t for t in args.trials.split(",") if t]
     etibia = read_etibia(data / "eTibia_data.mat")
     lp = args.lowpass
+    emg_methods = [m for m in methods if m in _gc5.EMG_METHODS]
+    params = None
+    if emg_methods:
+        from myoforce.pipeline.emg_driven import read_parameters
+
+        if args.emg_params is None:
+            ap.error(f"methods {emg_methods} need --emg-params (myoforce emg-driven calibrate on ss1, ss3, ss8)")
+        params = read_parameters(args.emg_params)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # OpenSim 3.3-format model warnings
         model = load_model(model_path)
@@ -73,10 +88,24 @@ def main(argv=None) -> int:
         ref = etibia.trial(trial)
         entry = {"cycle_s": list(prep.cycle), "methods": {},
                  "measured": {q: ref.channel(col).tolist() for q, _, col in QUANTITIES}}
+        emg = None
+        if emg_methods:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                emg = _gc5.emg_trial(model, data, trial, params)
+            entry["emg_driven_knee_moment"] = emg[0].metrics["knee_angle_l"]
         for method in methods:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                if method == "so-opensim":
+                if method in _gc5.EMG_METHODS:
+                    t_m = time.perf_counter()
+                    knee, sol = _gc5.solve_emg_method(model, emg[0], emg[1], method, params, prep.cycle)
+                    rm = sol.reserve_moments
+                    info = {"solver": method, "seconds": time.perf_counter() - t_m,
+                            "frames_solved": int(np.sum(sol.success)), "n_frames": int(sol.n_frames),
+                            "knee_l_reserve_rms_Nm": float(np.sqrt(np.mean(rm.channel("knee_angle_l") ** 2))),
+                            "muscles": list(sol.forces.labels)}
+                elif method == "so-opensim":
                     force_file, seconds = _gc5.opensim_static_optimization(model, data, trial, args.cache, lowpass=lp)
                     forces = _gc5.read_opensim_forces(force_file, _gc5.trial_paths(data, trial)["ik"])
                     # the coordinates OpenSim's SO ran on: the IK copy with the patella angles in radians
@@ -89,12 +118,14 @@ def main(argv=None) -> int:
                 else:
                     forces, info = _gc5.solve_myoforce(model, prep, method)
                     kin = prep.kinematics
-                knee = _gc5.knee_contact(model, kin, forces, _gc5.trial_paths(data, trial)["grf"], prep.cycle, lowpass=lp)
+                if method not in _gc5.EMG_METHODS:  # the EMG methods' loads: solve_emg_method
+                    knee = _gc5.knee_contact(model, kin, forces, _gc5.trial_paths(data, trial)["grf"], prep.cycle,
+                                             lowpass=lp)
             metrics = {q: _gc5.compare(knee[key], ref.channel(col)) for q, key, col in QUANTITIES}
             metrics["total_axial"] = _gc5.compare(knee["axial"], ref.channel("F_total_magnitude"))
             entry["methods"][method] = {"info": info, "metrics": metrics,
                                         "curves": {k: v.tolist() for k, v in knee.items()}}
-            if method in args.contributions.split(","):
+            if method in args.contributions.split(",") and method not in _gc5.EMG_METHODS:
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")
                     parts = _gc5.contributions(model, kin, forces, _gc5.trial_paths(data, trial)["grf"], prep.cycle,
@@ -118,6 +149,15 @@ def main(argv=None) -> int:
             "abs_error_at_measured_peak_max_pct": max(abs(p["error_at_measured_peak_pct"]) for p in per),
             "rmse_pBW_mean": float(np.mean([p["rmse_pBW"] for p in per])),
             "target_met_all_trials": all(p["r"] >= 0.9 and abs(p["error_at_measured_peak_pct"]) <= 10.0 for p in per),
+            # issue 15, every trial: total r >= 0.93 and |error at the measured peak| <= 10 %, medial r >= 0.93,
+            # lateral r >= 0.8
+            "issue15_targets": {
+                "total_r": all(p["r"] >= 0.93 for p in per),
+                "total_peak": all(abs(p["error_at_measured_peak_pct"]) <= 10.0 for p in per),
+                "medial_r": all(results["trials"][t]["methods"][method]["metrics"]["medial"]["r"] >= 0.93
+                                for t in trials),
+                "lateral_r": all(results["trials"][t]["methods"][method]["metrics"]["lateral"]["r"] >= 0.8
+                                 for t in trials)},
         }
     results["summary"] = summary
 
@@ -137,7 +177,21 @@ def main(argv=None) -> int:
         print(f"{method:<11} r min {s['r_min']:.3f}  mean {s['r_mean']:.3f}  max |err@peak| "
               f"{s['abs_error_at_measured_peak_max_pct']:.1f} %  mean RMSE {s['rmse_pBW_mean']:.1f} %BW  "
               f"target met: {s['target_met_all_trials']}")
-    for method in [m for m in args.contributions.split(",") if m in methods]:
+    print("\nissue 15 (every trial): total r >= 0.93, |err@peak| <= 10 %, medial r >= 0.93, lateral r >= 0.8")
+    print(f"{'method':<13}{'trial':<6}{'total r':>8}{'err@peak %':>11}{'medial r':>9}{'lateral r':>10}")
+    for method in methods:
+        for t in trials:
+            mt = results["trials"][t]["methods"][method]["metrics"]
+            print(f"{method:<13}{t:<6}{mt['total']['r']:>8.3f}{mt['total']['error_at_measured_peak_pct']:>11.1f}"
+                  f"{mt['medial']['r']:>9.3f}{mt['lateral']['r']:>10.3f}")
+        hold = summary[method]["issue15_targets"]
+        print(f"{method:<13}targets met: " + ", ".join(f"{k} {'yes' if v else 'no'}" for k, v in hold.items()))
+    if emg_methods:
+        print("\nEMG-driven knee flexion moment vs inverse dynamics (calibrated on ss1, ss3, ss8)")
+        for t in trials:
+            mt = results["trials"][t]["emg_driven_knee_moment"]
+            print(f"{t:<6}R {mt['R']:.3f}  RMSE {mt['RMSE']:.2f} N*m  nRMSE {mt['nRMSE_percent_of_peak']:.1f} %")
+    for method in [m for m in args.contributions.split(",") if m in methods and m not in _gc5.EMG_METHODS]:
         print(f"\n{method}: axial knee force by source at the measured peak (N); '/' then at the model's first peak")
         groups = list(results["trials"][trials[0]]["methods"][method]["contributions_axial_N"]["at_measured_peak"])
         print(f"{'trial':<6}{'%meas':>6}{'%model':>7}" + "".join(f"{g[:14]:>16}" for g in groups))

@@ -93,3 +93,29 @@ def test_every_option_has_plain_help_text(action, capsys):
                if isinstance(a, argparse._SubParsersAction)).choices[action]
     undocumented = [a.dest for a in sub._actions if a.dest != "help" and not (a.help or "").strip()]
     assert not undocumented
+
+
+def test_predict_writes_the_knee_contact_forces(cli_run):
+    """The calibrated coordinate is the left knee: contact_forces.sto holds the walker_knee_l load on
+    the tibia in the tibial frame (OpenSim JointReaction columns and units), on the C3D clock of the
+    other outputs; knee_compartments.sto the medial/lateral split, whose sum is the compressive
+    force -F_y (the two-point model); metrics.json's peak is the peak of |F| in the file."""
+    _params, pred = cli_run
+    moments = read_sto(pred / "moments.sto")
+    cf = read_sto(pred / "contact_forces.sto")
+    root = "walker_knee_l_on_tibia_l_in_tibia_l"
+    assert cf.labels == tuple(f"{root}_{c}" for c in ("fx", "fy", "fz", "mx", "my", "mz", "px", "py", "pz"))
+    assert cf.units == ("N",) * 3 + ("N*m",) * 3 + ("m",) * 3
+    # same frames and clock as the moments (STO text: times to 1e-9 s)
+    np.testing.assert_allclose(cf.time, moments.time, atol=1e-9)
+    F = cf.values[:, :3]
+    assert np.all(np.isfinite(F))
+    comp = read_sto(pred / "knee_compartments.sto")
+    med, lat, total = (comp.channel(f"walker_knee_l_{k}_force") for k in ("medial", "lateral", "compressive"))
+    np.testing.assert_allclose(med + lat, total, rtol=1e-9, atol=1e-6)
+    np.testing.assert_allclose(total, -F[:, 1], rtol=1e-9, atol=1e-6)
+    c = json.loads((pred / "metrics.json").read_text())["contact"]
+    assert c["joints"] == ["walker_knee_l"]
+    assert c["peaks"]["walker_knee_l"]["force_N"] == pytest.approx(np.max(np.linalg.norm(F, axis=1)), rel=1e-9)
+    # in stance the knee is compressed by body weight at least (GRF ~ 1 BW through the shank)
+    assert c["peaks"]["walker_knee_l"]["force_BW"] > 1.0

@@ -198,3 +198,24 @@ def test_registry_solver_options_and_inputs(known):
         np.concatenate([geo.moment_arms, np.zeros_like(geo.moment_arms[:, :1])], axis=1), geo.coordinates)
     sol2 = make_solver("emg-driven", parameters=model.params_).solve(dataclasses.replace(problem, geometry=extra))
     assert sol2.muscles == MUSCLES and "other_r" in sol2.message
+
+
+def test_muscle_forces_are_the_prediction_forces_and_parameters_drop_muscles(known):
+    """EMGDrivenModel.muscle_forces at the predicted activations gives the predicted forces (the same
+    function, no state); without_muscles keeps every per-muscle entry of the muscles left."""
+    made, model = known
+    pred = model.predict(made[2])
+    P = model.params_
+    lmt, vmt = made[2].lengths(P.muscles), made[2].velocities(P.muscles)
+    np.testing.assert_array_equal(model.muscle_forces(pred.activations.values, lmt, vmt), pred.forces.values)
+    with pytest.raises(ValueError, match="shape"):
+        model.muscle_forces(pred.activations.values[:, :1], lmt, vmt)
+    Q = P.without_muscles([P.muscles[0]])
+    assert Q.muscles == P.muscles[1:] and Q.channels == P.channels[1:]
+    for name in EMGDrivenParameters._ARRAYS:
+        np.testing.assert_array_equal(getattr(Q, name), np.asarray(getattr(P, name))[1:])
+    np.testing.assert_array_equal(Q.muscle_delay_samples, P.muscle_delay_samples[1:])
+    with pytest.raises(ValueError, match="not EMG-driven"):
+        P.without_muscles(["nope"])
+    with pytest.raises(ValueError, match="no EMG-driven muscle"):
+        P.without_muscles(P.muscles)

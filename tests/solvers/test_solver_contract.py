@@ -81,8 +81,8 @@ def _emg_driven_parameters():
 
 
 def _make(method, **options):
-    """make_solver(method), with the calibrated parameters for the EMG-driven model."""
-    if method == "emg-driven":
+    """make_solver(method), with the calibrated parameters for the methods that read the EMG-driven model."""
+    if method in ("emg-driven", "emg-assisted"):
         options.setdefault("parameters", _emg_driven_parameters())
     return make_solver(method, **options)
 
@@ -97,9 +97,9 @@ def test_solver_registry_lists_all_names():
     from myoforce.solvers import SOLVERS
 
     assert set(SOLVERS) == {"so-I", "so-II", "so-III", "so-IV", "so-opensim", "phy1", "phy2", "phy3", "synergy",
-                            "emg-driven", "dynamic-inverse", "dynamic-inverse-emg"}
+                            "emg-driven", "emg-assisted", "dynamic-inverse", "dynamic-inverse-emg"}
     assert {"so-I", "so-II", "so-III", "so-IV", "so-opensim", "phy2", "phy3", "synergy", "emg-driven",
-            "dynamic-inverse", "dynamic-inverse-emg"} <= set(METHODS)
+            "emg-assisted", "dynamic-inverse", "dynamic-inverse-emg"} <= set(METHODS)
 
 
 @pytest.fixture(scope="module")
@@ -157,7 +157,11 @@ def test_solver_contract_moment_equality_and_bounds(method, solutions):
     np.testing.assert_allclose(s.constraint_violation.values, 0.0, atol=1e-5)
     f, a = s.forces.values, s.activations.values
     assert np.all(f >= -1e-9)
-    assert np.all(f <= p.muscles.max_isometric_force * (1 + 1e-9) + 1e-9)
+    if method != "emg-assisted":
+        # emg-assisted uses the calibrated improved Hill strength (damping, length scales): its force
+        # at full activation may exceed F_max; its bound is a <= 1 (below) and its own strength
+        # (test_solver_contract_emg_assisted_*)
+        assert np.all(f <= p.muscles.max_isometric_force * (1 + 1e-9) + 1e-9)
     assert np.all((a >= -1e-12) & (a <= 1 + 1e-12))
     assert np.all((s.excitations.values >= -1e-12) & (s.excitations.values <= 1 + 1e-12))
 
@@ -175,7 +179,7 @@ def test_solver_contract_deterministic(method, solutions):
 def test_solver_contract_failed_frame_reported_not_dropped(method):
     p = _problem(infeasible_frame=7)
     with pytest.warns(ConvergenceWarning):
-        s = make_solver(method).solve(p)
+        s = _make(method).solve(p)
     assert s.n_frames == N
     assert not s.success[7] and s.status[7] != 0
     assert abs(s.constraint_violation.values[7, 1]) > 1.0
@@ -184,7 +188,7 @@ def test_solver_contract_failed_frame_reported_not_dropped(method):
     pr = _problem(infeasible_frame=7, actuators=reserve_actuators(COORDS, optimal_force=1.0))
     with warnings.catch_warnings():
         warnings.simplefilter("error", ConvergenceWarning)
-        sr = make_solver(method).solve(pr)
+        sr = _make(method).solve(pr)
     assert sr.success.all()
     assert abs(sr.reserve_moments.values[7, 1]) > 1.0
     assert any(r["frame"] == 7 and r["coordinate"] == "knee_angle" for r in sr.reserve_report(1.0))
@@ -275,3 +279,36 @@ def test_solver_contract_emg_driven_excitations_are_the_scaled_delayed_emg():
     idx = np.clip(20 + 4 * np.arange(N) - P.delay_samples, 0, None)
     peaks = np.array([P.emg_peaks[m] for m in NAMES])
     np.testing.assert_allclose(s.excitations.values, P.coefficient * p.emg.values[idx] / peaks, rtol=1e-12)
+
+
+def test_solver_contract_emg_assisted_free_reserves_give_the_shrunk_emg_activations():
+    """With reserves that cost (almost) nothing the muscles are not needed for the moments: each
+    EMG muscle's activation minimizes w (a - â)² + a², i.e. a = w â / (w + 1) (closed form)."""
+    p = _problem(actuators=reserve_actuators(COORDS, optimal_force=1.0))
+    P = _emg_driven_parameters()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        a_hat = _make("emg-driven").solve(p).activations.values
+        for w in (0.5, 10.0):
+            s = _make("emg-assisted", emg_weight=w, moment_weight=1e-10).solve(p)
+            # 1e-6: the reserves' residual cost (1e-10 x moments of O(10-100) N*m squared) and the QP tolerance
+            np.testing.assert_allclose(s.activations.values, w * a_hat / (w + 1.0), atol=1e-6)
+    assert P.muscles == NAMES
+
+
+def test_solver_contract_emg_assisted_follows_emg_more_with_a_larger_weight():
+    """Without actuators the moments are imposed; a larger w_emg brings the activations closer to
+    the EMG-driven ones (RMS deviation strictly decreasing), and the EMG-driven forces at â enter
+    exactly: at w_emg -> large the muscle moment stays the imposed one."""
+    p = _problem()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        a_hat = _make("emg-driven").solve(p).activations.values
+        ok = np.ones(N, dtype=bool)
+        devs = []
+        for w in (0.1, 1.0, 10.0, 100.0):
+            s = _make("emg-assisted", emg_weight=w).solve(p)
+            ok &= s.success
+            devs.append(float(np.sqrt(np.mean((s.activations.values - a_hat)[s.success] ** 2))))
+    assert ok.sum() >= N - 1  # the infeasible-free problem: at most the one frame the muscles cannot meet
+    assert all(d1 > d2 for d1, d2 in zip(devs, devs[1:])), devs

@@ -3,7 +3,7 @@
     myoforce emg-driven calibrate --model M.osim --trials T1.c3d T2.c3d ... \\
         [--coordinates knee_angle_l] [--mapping MAP.json] [--exclude-channels CH ...] [--hybrid] \\
         --out params.json
-    myoforce emg-driven predict --params params.json --trial T.c3d --out DIR [--forward-shank]
+    myoforce emg-driven predict --params params.json --trial T.c3d --out DIR [--forward-shank] [--no-contact]
 
 Each sub-command parses its arguments and calls one function of :mod:`myoforce.pipeline.emg_driven`
 (:func:`~myoforce.pipeline.emg_driven.calibrate_emg_driven`,
@@ -12,6 +12,8 @@ output layout; errors become exit status 1 in :func:`myoforce.cli.main`.
 """
 
 from __future__ import annotations
+
+import argparse
 
 __all__ = ["add_parser", "run"]
 
@@ -57,7 +59,8 @@ def add_parser(subparsers) -> None:
     c.set_defaults(func=run)
     q = sub.add_parser("predict", help="predict moments, activations and forces of a trial",
                        description="Predict one trial with calibrated parameters; writes DIR/moments.sto, "
-                                   "activations.sto, forces.sto, metrics.json, report.md (and forward_shank.sto).")
+                                   "activations.sto, forces.sto, contact_forces.sto, knee_compartments.sto, "
+                                   "metrics.json, report.md (and forward_shank.sto).")
     q.add_argument("--params", required=True, metavar="params.json", help="parameter file written by calibrate")
     q.add_argument("--trial", required=True, metavar="T.c3d", help="trial to predict (C3D)")
     q.add_argument("--kinematics", default=None, metavar="ik.mot", help="IK .mot (default <stem>_kinematics.mot)")
@@ -66,6 +69,10 @@ def add_parser(subparsers) -> None:
     q.add_argument("--forward-shank", action="store_true",
                    help="also simulate the knee driven by the model (and the ID) knee moment, every other "
                         "coordinate prescribed from IK (knee angle vs IK)")
+    q.add_argument("--contact", action=argparse.BooleanOptionalAction, default=True,
+                   help="also write the joint contact forces of the joints of the calibrated coordinates "
+                        "(contact_forces.sto, knee_compartments.sto; the joint-reaction code of myoforce contact; "
+                        "default on)")
     q.add_argument("--out", required=True, metavar="DIR", help="output folder (created if missing)")
     q.set_defaults(func=run)
     p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
@@ -92,7 +99,7 @@ def _predict(args) -> int:
     from ..pipeline.emg_driven import predict_emg_driven
 
     res = predict_emg_driven(args.params, args.trial, out=args.out, kinematics=args.kinematics, grf=args.grf,
-                             model=args.model, forward_shank=args.forward_shank)
+                             model=args.model, forward_shank=args.forward_shank, contact=args.contact)
     for c, mt in res.metrics.items():
         print(f"{res.prediction.trial} {c}: R {mt['R']:.3f}  ME {mt['ME']:.2f} N*m  RMSE {mt['RMSE']:.2f} N*m  "
               f"RMSE/BM {mt['RMSE_per_body_mass']:.3f} N*m/kg  nRMSE {mt['nRMSE_percent_of_peak']:.1f} %")
@@ -101,6 +108,10 @@ def _predict(args) -> int:
         ka = mt.get("knee_angle", {})
         print(f"forward shank ({k} moment): knee angle r {ka.get('r', nan):.4f}  ME {ka.get('ME', nan):.4f} rad  "
               f"RMSE {ka.get('RMSE', nan):.4f} rad")
+    c = res.summary.get("contact")
+    if c:
+        for j, pk in c["peaks"].items():
+            print(f"{j} contact force peak {pk['force_N']:.0f} N ({pk['force_BW']:.2f} BW)")
     print(f"wrote {', '.join(p.name for p in res.written)} in {args.out}")
     return 0
 

@@ -31,7 +31,10 @@ Output layout (every file written atomically, :mod:`myoforce.io.atomic`):
   ``<coordinate>_id``, N*m), ``DIR/activations.sto`` (1), ``DIR/forces.sto`` (N), one column per
   driven muscle, ``DIR/metrics.json`` (agreement with inverse dynamics, time alignment, forward
   shank-foot metrics), ``DIR/report.md``; with ``forward_shank=True`` also
-  ``DIR/forward_shank.sto`` (``<knee>_model``, ``<knee>_id_driven``, ``<knee>_ik``, rad). Every
+  ``DIR/forward_shank.sto`` (``<knee>_model``, ``<knee>_id_driven``, ``<knee>_ik``, rad); with
+  ``contact=True`` also ``DIR/contact_forces.sto`` (the joint reaction loads of the joints of the
+  calibrated coordinates on the child body in its frame, OpenSim JointReaction columns: N, N*m, m)
+  and, for a knee, ``DIR/knee_compartments.sto`` (medial, lateral, compressive, N). Every
   time column is on the C3D clock.
 """
 
@@ -55,6 +58,7 @@ from ..data.trial import Trial
 from ..data.limits import DEFAULT_PLAUSIBLE_MAGNITUDE, check_rate
 from ..errors import ChannelError, DataQualityWarning, InputFileError, ModelError
 from ..io.files import read_input_bytes
+from .problem import ActuatorPolicy
 from ..solvers.emg_driven import (
     CHANNEL_JOIN,
     CalibrationReport,
@@ -70,6 +74,8 @@ __all__ = [
     "default_mapping", "CHANNEL_ABBREVIATIONS", "moment_metrics", "prediction_metrics", "shank_agreement",
     "write_parameters", "read_parameters", "write_calibration", "write_prediction", "prediction_markdown",
     "METRIC_UNITS", "CONTACT_THRESHOLD", "DEFAULT_BODY_MASS",
+    "EMG_DRIVEN_POLICY", "driven_muscles", "envelopes_on_kinematics_clock", "emg_driven_problem", "driven_joints",
+    "EMGDrivenContact", "emg_driven_contact", "contact_summary",
 ]
 
 #: Units of the moment metrics (``metrics.json`` -> ``units``).
@@ -214,6 +220,9 @@ class PreparedTrial:
     time_offset : float, s
         Added to the kinematics/GRF file time to get the C3D time.
     time_offset_source : str
+    inverse_dynamics : JointMoments, optional
+        Inverse-dynamics generalized forces of every coordinate on the kinematics frames (file
+        clock), for the muscle problem of the whole model (:func:`emg_driven_problem`).
     """
 
     data: EMGDrivenTrial
@@ -222,6 +231,7 @@ class PreparedTrial:
     files: TrialFiles
     time_offset: float
     time_offset_source: str
+    inverse_dynamics: JointMoments | None = None
 
     @property
     def name(self) -> str:
@@ -320,7 +330,7 @@ def prepare_trial(model, files: TrialFiles, *, coordinates: Sequence[str], muscl
                                        geom.moment_arms, geom.coordinates, geom.flagged),
         quality=quality)
     return PreparedTrial(data=data, raw_emg=raw, kinematics=kin, files=files, time_offset=offset,
-                         time_offset_source=how)
+                         time_offset_source=how, inverse_dynamics=jm)
 
 
 def _as_files(trial, kinematics=None, grf=None) -> TrialFiles:
@@ -581,6 +591,10 @@ class EMGDrivenPredictionResult:
         and, when the foot leaves the ground, ``model_from_foot_off`` and ``id_from_foot_off``;
         empty without ``forward_shank=True``.
     written : tuple of Path
+    solution : MuscleSolution or None
+        The ``emg-driven`` method's solution of the whole-model problem (``contact=True``).
+    contact : EMGDrivenContact or None
+        Joint contact loads of the joints of the calibrated coordinates (``contact=True``).
     """
 
     prediction: EMGDrivenPrediction
@@ -589,6 +603,8 @@ class EMGDrivenPredictionResult:
     summary: dict
     forward_shank: dict = field(default_factory=dict)
     written: tuple = ()
+    solution: object = None
+    contact: EMGDrivenContact | None = None
 
 
 def read_parameters(path) -> EMGDrivenParameters:
@@ -654,7 +670,7 @@ def _forward_shank(model, prepared: PreparedTrial, prediction: EMGDrivenPredicti
 
 
 def predict_emg_driven(params, trial, *, out=None, kinematics=None, grf=None, model=None,
-                       forward_shank: bool = False) -> EMGDrivenPredictionResult:
+                       forward_shank: bool = False, contact: bool = False) -> EMGDrivenPredictionResult:
     """Predict one trial with calibrated parameters (and write the outputs with ``out=``).
 
     Parameters
@@ -671,6 +687,11 @@ def predict_emg_driven(params, trial, *, out=None, kinematics=None, grf=None, mo
         Also simulate the knee driven by the model and by the ID knee moment, every other
         coordinate prescribed from the kinematics (:mod:`myoforce.model.forward_shank`), from
         the first frame and from foot off, and compare the knee angle with IK.
+    contact : bool, default False
+        Also the joint contact loads of the joints of the calibrated coordinates: the
+        ``emg-driven`` registry method on the whole-model problem (:func:`emg_driven_problem`,
+        reserves taking what the muscles leave) and :func:`emg_driven_contact`; written as
+        ``contact_forces.sto`` (and ``knee_compartments.sto`` for a knee).
 
     Returns
     -------
@@ -697,7 +718,7 @@ def predict_emg_driven(params, trial, *, out=None, kinematics=None, grf=None, mo
         model = P.options.get("model")
         if not model:
             raise ValueError("the parameters name no model: pass model=")
-    m = None if isinstance(trial, PreparedTrial) and not forward_shank else as_model(model)
+    m = None if isinstance(trial, PreparedTrial) and not (forward_shank or contact) else as_model(model)
     if isinstance(trial, PreparedTrial):
         if kinematics is not None or grf is not None:
             raise ValueError("a PreparedTrial already has its kinematics and GRF")
@@ -721,11 +742,153 @@ def predict_emg_driven(params, trial, *, out=None, kinematics=None, grf=None, mo
         if foot_off is not None:
             summary["foot_off_time"] = float(prediction.moments.time[foot_off])
         summary["forward_shank"] = {k: shank_agreement(s) for k, s in sims.items()}
+    solution = joint_contact = None
+    if contact:
+        from ..solvers.registry import make_solver
+
+        problem, _report = emg_driven_problem(m, prepared, muscles=driven_muscles(P))
+        solution = make_solver("emg-driven", parameters=P).solve(problem)
+        joint_contact = emg_driven_contact(m, prepared, problem, solution, joints=driven_joints(m, P.coordinates),
+                                           lowpass=P.options.get("lowpass_hz", 6.0))
+        summary["contact"] = contact_summary(joint_contact)
     result = EMGDrivenPredictionResult(prediction=prediction, metrics=metrics, prepared=prepared, summary=summary,
-                                       forward_shank=sims)
+                                       forward_shank=sims, solution=solution, contact=joint_contact)
     if out is not None:
         result = dataclasses.replace(result, written=write_prediction(out, result))
     return result
+
+
+# ----------------------------------------------------------------------------- as a method
+#: Actuators of the EMG-driven methods' muscle problem (:func:`emg_driven_problem`): one unbounded
+#: reserve of 1 N*m (1 N) per coordinate off the floating base, none of the model's own. The
+#: EMG-driven model predicts the muscle forces; the reserves take exactly what they leave of the
+#: inverse-dynamics generalized forces, so the joint reactions are computed on the measured motion
+#: (docs/emg_driven.md, "Joint contact forces").
+EMG_DRIVEN_POLICY = ActuatorPolicy(model_actuators=False, reserve_optimal_force=1.0)
+
+
+def driven_muscles(params: EMGDrivenParameters) -> list[str]:
+    """The muscles the calibrated model gives forces to: the EMG-driven ones, then the hybrid ones."""
+    return list(dict.fromkeys(list(params.muscles) + list(params.unmeasured.get("names", []))))
+
+
+def envelopes_on_kinematics_clock(prepared: PreparedTrial) -> TimeSeries:
+    """The prepared EMG envelopes (V) with times on the kinematics/GRF file clock."""
+    env = prepared.data.envelopes
+    return _on_clock(env, np.asarray(env.time) - prepared.time_offset)
+
+
+def emg_driven_problem(model, prepared: PreparedTrial, *, muscles=None, policy: ActuatorPolicy = EMG_DRIVEN_POLICY):
+    """The muscle problem of a prepared trial for the methods that read the calibrated model.
+
+    Every coordinate of the inverse dynamics (:func:`~myoforce.pipeline.problem.build_problem`: locked
+    dropped, coupled folded, the floating base untracked), the geometry of ``muscles`` (default every
+    muscle of the model) on the kinematics frames, the envelopes on the kinematics clock
+    (:func:`envelopes_on_kinematics_clock`) and the actuators of ``policy``.
+
+    Parameters
+    ----------
+    model : OsimModel
+    prepared : PreparedTrial
+        From :func:`prepare_trial` (with ``inverse_dynamics``).
+    muscles : sequence of str, optional
+    policy : ActuatorPolicy, default :data:`EMG_DRIVEN_POLICY`
+
+    Returns
+    -------
+    problem : MuscleProblem
+    report : ProblemReport
+    """
+    from ..model.muscle_parameters import read_muscle_parameters
+    from .problem import build_problem
+    from .stages import geometry_stage
+
+    if prepared.inverse_dynamics is None:
+        raise ValueError(f"trial {prepared.name}: the PreparedTrial has no inverse_dynamics (made by prepare_trial)")
+    kin, moments = prepared.kinematics, prepared.inverse_dynamics
+    geo = geometry_stage(model, kin, moments, muscles=muscles)
+    params = read_muscle_parameters(model)
+    params = params.subset(list(geo.muscles)) if muscles is not None else params
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DataQualityWarning)  # the folded patella, recorded in the report
+        return build_problem(model.opensim_model, kin, moments, geo, params, emg=envelopes_on_kinematics_clock(prepared),
+                             policy=policy, source=f"trial {prepared.name}")
+
+
+def driven_joints(model, coordinates) -> list[str]:
+    """The joints whose own coordinates include one of ``coordinates`` (``knee_angle_l`` -> the left knee)."""
+    from ..contact.frames import describe_joints
+
+    return [d.name for d in describe_joints(model.opensim_model) if set(d.coordinates) & set(coordinates)]
+
+
+@dataclass(frozen=True, eq=False)
+class EMGDrivenContact:
+    """Joint contact loads of a solution (:func:`emg_driven_contact`).
+
+    Attributes
+    ----------
+    contact : ContactForces
+        On the kinematics frames (file clock), the load on the child body in its frame.
+    compartments : TimeSeries or None, N
+        Medial/lateral/compressive force of each knee among the joints.
+    """
+
+    contact: object
+    compartments: TimeSeries | None
+
+
+def emg_driven_contact(model, prepared: PreparedTrial, problem, solution, *, joints=None,
+                       lowpass: float | None = 6.0) -> EMGDrivenContact:
+    """Joint contact loads from a solution of :func:`emg_driven_problem` (``myoforce contact``'s code).
+
+    :func:`myoforce.contact.joint_reaction_forces` (OpenSim JointReaction equivalent, forward
+    accelerations) with the forces :func:`myoforce.pipeline.stages.contact_inputs` applies in
+    ``myoforce run``: the solution's muscle forces, its reserves per coordinate, the
+    inverse-dynamics generalized force on the untracked floating base; the muscles the solution
+    does not drive apply no force. Ground reactions from the trial's GRF file, filtered as the
+    inverse dynamics (``lowpass``). The knee compartments by
+    :func:`myoforce.contact.knee_compartment_forces` (two-point split, d = 40 mm).
+
+    Parameters
+    ----------
+    joints : sequence of str, optional
+        Default: every joint but the floating base's; :func:`predict_emg_driven` passes the joints
+        of the calibrated coordinates (:func:`driven_joints`).
+    """
+    from ..contact import joint_reaction_forces, knee_compartment_forces
+    from .stages import contact_inputs
+
+    applied = contact_inputs(model, solution, problem.joint_moments)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DataQualityWarning)  # the muscles without forces apply none (by design)
+        cf = joint_reaction_forces(model, prepared.kinematics, applied, external_loads=prepared.files.grf,
+                                   grf_lowpass=lowpass, joints=None if joints is None else list(joints), frame="child",
+                                   other_actuators="zero")
+    knees = [j for j in cf.joints if "knee" in j.lower()]
+    comp = None
+    if knees:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DataQualityWarning)  # lift-off shows as a negative compartment
+            comp = knee_compartment_forces(cf, knees=knees)
+    return EMGDrivenContact(cf, comp)
+
+
+def contact_summary(joint_contact: EMGDrivenContact) -> dict:
+    """``metrics.json`` -> ``contact``: per joint the peak resultant (N and body weights) and its time
+    (kinematics clock), per knee compartment the peak (N); ``body_weight_N``."""
+    cf = joint_contact.contact
+    t = np.asarray(cf.loads.time)
+    out = {"joints": list(cf.joints), "frame": cf.frame, "body_weight_N": float(cf.body_weight), "peaks": {}}
+    for j in cf.joints:
+        mag = np.linalg.norm(cf.force(j), axis=1)
+        k = int(np.argmax(mag))
+        out["peaks"][j] = {"force_N": float(mag[k]), "force_BW": float(mag[k] / cf.body_weight),
+                           "time_s": float(t[k])}
+    if joint_contact.compartments is not None:
+        c = joint_contact.compartments
+        out["compartment_peaks_N"] = {lab: float(np.max(c.values[:, i])) for i, lab in enumerate(c.labels)}
+    return out
 
 
 # ----------------------------------------------------------------------------- writers
@@ -757,6 +920,13 @@ def prediction_markdown(result: EMGDrivenPredictionResult) -> str:
     for c, mt in result.metrics.items():
         lines.append(f"| {c} | {mt['R']:.3f} | {mt['ME']:.2f} | {mt['RMSE']:.2f} | {mt['RMSE_per_body_mass']:.3f} | "
                      f"{mt['nRMSE_percent_of_peak']:.1f} |")
+    if "contact" in result.summary:
+        c = result.summary["contact"]
+        lines += ["", f"Joint contact forces (load on the child body, its frame; BW = {c['body_weight_N']:.1f} N):", ""]
+        for j, pk in c["peaks"].items():
+            lines.append(f"- {j}: peak {pk['force_N']:.0f} N ({pk['force_BW']:.2f} BW)")
+        for lab, v in c.get("compartment_peaks_N", {}).items():
+            lines.append(f"- {lab}: peak {v:.0f} N")
     if "forward_shank" in result.summary:
         lines += ["", "Forward shank-foot dynamics (knee angle vs IK):", ""]
         for k, mt in result.summary["forward_shank"].items():
@@ -790,6 +960,13 @@ def write_prediction(out, result: EMGDrivenPredictionResult) -> tuple:
                         [f"{knee}_model", f"{knee}_id_driven", f"{knee}_ik"], "rad", name="forward shank")
         write_sto(out / "forward_shank.sto", ts)
         written.append(out / "forward_shank.sto")
+    if result.contact is not None:  # on the C3D clock, as the other outputs
+        offset = result.prepared.time_offset
+        cf = result.contact.contact
+        for name, ts in (("contact_forces.sto", cf.loads), ("knee_compartments.sto", result.contact.compartments)):
+            if ts is not None:
+                write_sto(out / name, _on_clock(ts, np.asarray(ts.time) + offset))
+                written.append(out / name)
     with atomic_write(out / "metrics.json") as fh:
         json.dump(result.summary, fh, indent=1)
     with atomic_write(out / "report.md") as fh:

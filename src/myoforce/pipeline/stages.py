@@ -203,9 +203,11 @@ def dynamics_stage(model, kinematics: Kinematics, grf, config: RunConfig, *, ext
     return inverse_dynamics(model, kinematics, grf=grf, external_loads_xml=external_loads, lowpass=lp)
 
 
-def geometry_stage(model, kinematics: Kinematics, moments: JointMoments, *, loaded=None) -> MusculotendonGeometry:
+def geometry_stage(model, kinematics: Kinematics, moments: JointMoments, muscles=None, *,
+                   loaded=None) -> MusculotendonGeometry:
     """Musculotendon lengths, velocities and moment arms over the motion, for the moment-arm columns of
-    :func:`~myoforce.pipeline.problem.geometry_coordinates` (as ``myoforce solve``).
+    :func:`~myoforce.pipeline.problem.geometry_coordinates` (as ``myoforce solve``), of every muscle
+    or of ``muscles``.
 
     ``loaded``: an initialized private copy of the model and a state of it (``ModelSession.geometry_setup``),
     evaluated instead of a new copy (:func:`myoforce.model.geometry.geometry_of_loaded_model`).
@@ -223,9 +225,10 @@ def geometry_stage(model, kinematics: Kinematics, moments: JointMoments, *, load
                                 kinematics.accelerations.select(keep), provenance=kinematics.provenance)
     flags = {c.name: (c.locked, c.constrained) for c in model.coordinates}
     columns = geometry_coordinates(moments.moments.labels, flags, floating_base_coordinates(model.opensim_model))
-    if loaded is not None:
+    if loaded is not None and muscles is None:
         return geometry_of_loaded_model(loaded[0], loaded[1], kinematics, coordinates=columns)
-    return musculotendon_geometry(model, kinematics, coordinates=columns)
+    return musculotendon_geometry(model, kinematics, coordinates=columns,
+                                  muscles=None if muscles is None else list(muscles))
 
 
 def solve_method(method: str, problem, options=None) -> MethodResult:

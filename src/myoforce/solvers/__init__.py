@@ -12,6 +12,7 @@ from .emg_driven import (
     EMGDrivenPrediction,
     EMGDrivenTrial,
 )
+from .emg_assisted import EMGAssisted
 from .emg_driven_solver import EMGDrivenSolver
 from .physiological import PhysiologicalPHY1, PhysiologicalPHY2, PhysiologicalPHY3
 from .problem import MuscleProblem
@@ -27,6 +28,6 @@ __all__ = [
     "CoordinateActuatorSpec", "read_actuators_xml", "reserve_actuators", "model_coordinate_actuators",
     "SOLVERS", "make_solver", "available_methods",
     # the estimator (fit on calibration trials, then predict) and its registry face ("emg-driven")
-    "EMGDrivenModel", "EMGDrivenSolver", "EMGDrivenTrial", "EMGDrivenParameters", "EMGDrivenPrediction",
+    "EMGDrivenModel", "EMGDrivenSolver", "EMGAssisted", "EMGDrivenTrial", "EMGDrivenParameters", "EMGDrivenPrediction",
     "CalibrationReport",
 ]

@@ -8,6 +8,7 @@ agreement metrics with inverse dynamics are the application layer's
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Mapping
 
@@ -101,6 +102,27 @@ class EMGDrivenParameters:
     _ARRAYS = ("coefficient", "damping", "optimal_fiber_length_scale", "tendon_slack_length_scale", "gamma1",
                "gamma2", "shape_factor", "optimal_length_factor", "max_isometric_force", "optimal_fiber_length",
                "tendon_slack_length", "pennation_angle_at_optimal", "max_contraction_velocity", "identifiable")
+
+    def without_muscles(self, names) -> "EMGDrivenParameters":
+        """The same model without the EMG-driven muscles ``names`` (their per-muscle entries dropped);
+        e.g. to treat a recorded muscle as one without EMG.
+
+        Raises
+        ------
+        ValueError
+            A name is not an EMG-driven muscle of the parameters, or no muscle would be left.
+        """
+        drop = set(names)
+        unknown = sorted(drop - set(self.muscles))
+        if unknown:
+            raise ValueError(f"without_muscles: {unknown} are not EMG-driven muscles ({list(self.muscles)})")
+        keep = [i for i, m in enumerate(self.muscles) if m not in drop]
+        if not keep:
+            raise ValueError("without_muscles: no EMG-driven muscle would be left")
+        changes = {k: np.asarray(getattr(self, k))[keep] for k in self._ARRAYS}
+        return dataclasses.replace(self, muscles=tuple(self.muscles[i] for i in keep),
+                                   channels=tuple(self.channels[i] for i in keep),
+                                   muscle_delay_samples=np.asarray(self.muscle_delay_samples)[keep], **changes)
 
     def as_dict(self) -> dict:
         """JSON-friendly dict (units in ``units``)."""

@@ -551,8 +551,6 @@ class EMGDrivenModel:
         ValueError
             The trial's EMG or kinematics rate differs from the calibration's.
         """
-        from ..muscle.hill_improved import HillMuscleImprovedLloydBesier2003
-
         self._check_fitted()
         if not isinstance(trial, EMGDrivenTrial):
             raise TypeError(f"predict expects an EMGDrivenTrial, got {type(trial).__name__}")
@@ -583,16 +581,7 @@ class EMGDrivenModel:
         excitation = e * P.coefficient
         u = neural_activation_filter(excitation, P.gamma1, P.gamma2, 0)[n_warm:]
         a = activation_shape(u, P.shape_factor)
-        forces = np.empty_like(a)
-        for j in range(len(P.muscles)):
-            hill = HillMuscleImprovedLloydBesier2003(damping=float(P.damping[j]),
-                                                     optimal_length_activation_factor=float(P.optimal_length_factor[j]))
-            forces[:, j] = hill.musculotendon_force_rigid_tendon(
-                a[:, j], lmt[:, j], vmt[:, j], max_isometric_force=P.max_isometric_force[j],
-                optimal_fiber_length=P.optimal_fiber_length[j] * P.optimal_fiber_length_scale[j],
-                tendon_slack_length=P.tendon_slack_length[j] * P.tendon_slack_length_scale[j],
-                pennation_angle_at_optimal=P.pennation_angle_at_optimal[j],
-                max_contraction_velocity=P.max_contraction_velocity[j])
+        forces = self.muscle_forces(a, lmt, vmt)
         M = muscle_generalized_forces(arms, forces)
         names = list(P.muscles)
         excs, acts, frc = [excitation[n_warm:]], [a], [forces]
@@ -613,6 +602,39 @@ class EMGDrivenModel:
         activations = TimeSeries(t, np.hstack(acts), names, "1", name=f"{p.name} activations")
         forces_ts = TimeSeries(t, np.hstack(frc), names, "N", name=f"{p.name} forces")
         return EMGDrivenPrediction(p.name, moments, excitations, activations, forces_ts)
+
+    def muscle_forces(self, activations, lengths, velocities) -> np.ndarray:
+        """Musculotendon forces of the calibrated muscles (improved Hill model, rigid tendon, the
+        calibrated damping, l_opt(a) factor and length scales).
+
+        Parameters
+        ----------
+        activations, lengths, velocities : array_like of shape (n_frames, n_muscles)
+            1, m, m/s; columns in the order of ``params_.muscles``.
+
+        Returns
+        -------
+        ndarray of shape (n_frames, n_muscles), N
+        """
+        from ..muscle.hill_improved import HillMuscleImprovedLloydBesier2003
+
+        self._check_fitted()
+        P = self.params_
+        a, lmt, vmt = (np.asarray(x, dtype=float) for x in (activations, lengths, velocities))
+        if not (a.shape == lmt.shape == vmt.shape and a.ndim == 2 and a.shape[1] == len(P.muscles)):
+            raise ValueError(f"activations, lengths and velocities must all have shape (n_frames, {len(P.muscles)}), "
+                             f"got {a.shape}, {lmt.shape}, {vmt.shape}")
+        forces = np.empty_like(a)
+        for j in range(len(P.muscles)):
+            hill = HillMuscleImprovedLloydBesier2003(damping=float(P.damping[j]),
+                                                     optimal_length_activation_factor=float(P.optimal_length_factor[j]))
+            forces[:, j] = hill.musculotendon_force_rigid_tendon(
+                a[:, j], lmt[:, j], vmt[:, j], max_isometric_force=P.max_isometric_force[j],
+                optimal_fiber_length=P.optimal_fiber_length[j] * P.optimal_fiber_length_scale[j],
+                tendon_slack_length=P.tendon_slack_length[j] * P.tendon_slack_length_scale[j],
+                pennation_angle_at_optimal=P.pennation_angle_at_optimal[j],
+                max_contraction_velocity=P.max_contraction_velocity[j])
+        return forces
 
     def _hybrid(self, p: EMGDrivenTrial, M_emg: np.ndarray, id_moments: np.ndarray):
         """Static optimization of the unmeasured muscles on the remaining moment, frame by frame."""

@@ -22,7 +22,37 @@ from .problem import MuscleProblem
 from .solution import STATUS_INFEASIBLE, STATUS_OPTIMAL, muscle_generalized_forces
 from .static_optimization import _Solver, actuator_bounds, assemble_solution
 
-__all__ = ["EMGDrivenSolver"]
+__all__ = ["EMGDrivenSolver", "calibrated_parameters", "problem_trial"]
+
+
+def calibrated_parameters(method: str, options: dict, known) -> EMGDrivenParameters:
+    """The ``parameters`` option of a method that reads the calibrated EMG-driven model, checked
+    (unknown options refused first, naming the method's options)."""
+    unknown = sorted(set(options) - set(known))
+    if unknown:
+        raise ValueError(f"{method}: unknown option(s) {unknown}; its options are {list(known)}")
+    P = options["parameters"]
+    if P is None:
+        raise ValueError(f"{method}: parameters=EMGDrivenParameters is required (calibrate first: "
+                         "EMGDrivenModel.fit or myoforce emg-driven calibrate)")
+    if not isinstance(P, EMGDrivenParameters):
+        raise TypeError(f"{method}: parameters must be EMGDrivenParameters, got {type(P).__name__}")
+    return P
+
+
+def problem_trial(method: str, problem: MuscleProblem, P: EMGDrivenParameters) -> EMGDrivenTrial:
+    """The problem's EMG, moments and geometry as the EMG-driven model reads them.
+
+    Raises
+    ------
+    ChannelError
+        The problem carries no EMG.
+    """
+    if problem.emg is None:
+        raise ChannelError(f"{method}: the problem carries no EMG (MuscleProblem.emg: the envelopes of channels "
+                           f"{sorted({x for ch in P.channels for x in ch.split(CHANNEL_JOIN)})}, V, at "
+                           f"{P.emg_rate:g} Hz)")
+    return EMGDrivenTrial("problem", problem.emg, problem.joint_moments, problem.geometry)
 
 
 class EMGDrivenSolver(_Solver):
@@ -63,15 +93,7 @@ class EMGDrivenSolver(_Solver):
 
     def _validated(self) -> tuple[EMGDrivenParameters, float]:
         o = self._options
-        unknown = sorted(set(o) - set(self._KNOWN))
-        if unknown:
-            raise ValueError(f"emg-driven: unknown option(s) {unknown}; its options are {list(self._KNOWN)}")
-        P = o["parameters"]
-        if P is None:
-            raise ValueError("emg-driven: parameters=EMGDrivenParameters is required (calibrate first: "
-                             "EMGDrivenModel.fit or myoforce emg-driven calibrate)")
-        if not isinstance(P, EMGDrivenParameters):
-            raise TypeError(f"emg-driven: parameters must be EMGDrivenParameters, got {type(P).__name__}")
+        P = calibrated_parameters(self.name, o, self._KNOWN)
         tol = o["success_tolerance"]
         if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not (math.isfinite(tol) and tol > 0):
             raise ValueError(f"emg-driven: success_tolerance must be a number > 0, got {tol!r}")
@@ -82,10 +104,7 @@ class EMGDrivenSolver(_Solver):
         P, tol = self._validated()
         if not isinstance(problem, MuscleProblem):
             raise TypeError(f"solve() expects a MuscleProblem, got {type(problem).__name__}")
-        if problem.emg is None:
-            raise ChannelError("emg-driven: the problem carries no EMG (MuscleProblem.emg: the envelopes of "
-                               f"channels {sorted({x for ch in P.channels for x in ch.split(CHANNEL_JOIN)})}, V, at {P.emg_rate:g} Hz)")
-        trial = EMGDrivenTrial("problem", problem.emg, problem.joint_moments, problem.geometry)
+        trial = problem_trial(self.name, problem, P)
         pred = EMGDrivenModel.from_parameters(P).predict(trial)
         driven = pred.forces.labels
         geo = problem.geometry

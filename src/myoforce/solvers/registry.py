@@ -65,6 +65,12 @@ def _emg_driven(**options):
     return EMGDrivenSolver(**options)
 
 
+def _emg_assisted(**options):
+    from .emg_assisted import EMGAssisted
+
+    return EMGAssisted(**options)
+
+
 #: registry name -> factory taking the solver's keyword options
 SOLVERS: dict[str, Callable] = {
     "so-I": _so("force", "so-I"),
@@ -77,6 +83,7 @@ SOLVERS: dict[str, Callable] = {
     "phy3": _phy(3),
     "synergy": _synergy,
     "emg-driven": _emg_driven,  # needs parameters= (a calibrated EMGDrivenModel) and problem.emg
+    "emg-assisted": _emg_assisted,  # the same inputs; static optimization near the EMG-driven activations
     # whole-trial optimal control (issue 14): MocoInverse's problem, without and with EMG tracking
     "dynamic-inverse": _by_path("myoforce.optimal_control.dynamic_inverse:DynamicInverse", name="dynamic-inverse"),
     "dynamic-inverse-emg": _by_path("myoforce.optimal_control.dynamic_inverse:DynamicInverse",
