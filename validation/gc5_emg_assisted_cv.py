@@ -32,7 +32,7 @@ import numpy as np
 import gc5 as _gc5  # validation/gc5.py, beside this script
 
 CALIBRATION = ("ss1", "ss3", "ss8")
-EMG_WEIGHTS = (1.0, 10.0, 100.0)
+EMG_WEIGHTS = (0.1, 1.0, 10.0)
 MOMENT_WEIGHTS = (10.0, 100.0, 1000.0)
 
 
@@ -54,6 +54,8 @@ def main(argv=None) -> int:
     ap.add_argument("--model", default="GC5", help="model/<NAME>.osim of the dataset (default GC5)")
     ap.add_argument("--cache", type=Path, default=_gc5.default_cache() / "gc5_emg_cv")
     ap.add_argument("--out", type=Path, default=Path("validation_out"))
+    ap.add_argument("--held-out", default=",".join(CALIBRATION),
+                    help="folds to compute now (each fold's scores are kept in --cache; the table needs all three)")
     args = ap.parse_args(argv)
 
     from myoforce.model.osim import load_model
@@ -70,7 +72,26 @@ def main(argv=None) -> int:
     candidates = list(itertools.product(EMG_WEIGHTS, MOMENT_WEIGHTS))
     per = {c: {"emg": [], "moment": []} for c in candidates}
     folds = {}
+    import json
+
+    todo = [h for h in args.held_out.split(",") if h]
+    bad = [h for h in todo if h not in CALIBRATION]
+    if bad:
+        ap.error(f"--held-out: {bad} are not calibration trials {CALIBRATION}")
     for h in CALIBRATION:
+        fold_file = args.cache / f"{args.model}_cv_fold_{h}.json"
+        grid = [list(c) for c in candidates]
+        if fold_file.is_file():
+            cached = json.loads(fold_file.read_text())
+            if cached["grid"] == grid:
+                folds[h] = cached["fold"]
+                for c, e, mo in zip(candidates, cached["emg"], cached["moment"]):
+                    per[c]["emg"].append(e)
+                    per[c]["moment"].append(mo)
+                print(f"{h}: read {fold_file}")
+                continue
+        if h not in todo:
+            continue
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             P = fold_parameters(model, data, h, args.cache, args.model)
@@ -97,6 +118,11 @@ def main(argv=None) -> int:
             per[(we, wt)]["moment"].append(moment)
             print(f"{h}: w_emg {we:g} w_tau {wt:g}: EMG prediction error {np.mean(errs):.4f}, knee moment error "
                   f"{100 * moment:.2f} % of peak", flush=True)
+        _gc5.dump_json({"grid": grid, "fold": folds[h], "emg": [per[c]["emg"][-1] for c in candidates],
+                        "moment": [per[c]["moment"][-1] for c in candidates]}, fold_file)
+    if len(folds) < len(CALIBRATION):
+        print(f"folds done: {sorted(folds)}; run the others (--held-out) for the table")
+        return 0
     rows = []
     for c in candidates:
         e, mo = float(np.mean(per[c]["emg"])), float(np.mean(per[c]["moment"]))
