@@ -55,8 +55,8 @@ from .static_optimization import _Solver, actuator_bounds, assemble_solution, bu
 __all__ = ["EMGAssisted", "DEFAULT_EMG_WEIGHT", "DEFAULT_MOMENT_WEIGHT"]
 
 #: w_emg and w_τ chosen by cross-validation (docs/emg_driven.md, "EMG-assisted method").
-DEFAULT_EMG_WEIGHT = 10.0
-DEFAULT_MOMENT_WEIGHT = 100.0
+DEFAULT_EMG_WEIGHT = 1.0
+DEFAULT_MOMENT_WEIGHT = 1000.0
 _STEP = 1e-4  # activation step of the central difference dF/da
 
 
