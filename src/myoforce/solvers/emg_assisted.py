@@ -13,7 +13,8 @@ the problem then stays as close to them as the inverse-dynamics moments allow, f
   optimization alone.
 * ``F_i(a)``: the calibrated strength for the EMG muscles -- the EMG-driven model's improved Hill
   force with its calibrated damping, l_opt(a) factor and optimal fibre / tendon slack length scales,
-  linearized in ``a`` at ``â`` (exact at ``a = â``; central difference, step 1e-4); for the others
+  linearized in ``a`` at ``â`` (exact at ``a = â``; central difference, step 1e-4; ``a`` bounded
+  below where that tangent would give a negative force); for the others
   OpenSim's rigid-tendon strength of the model's muscle class
   (:func:`myoforce.muscle.rigid_tendon_strength.rigid_tendon_forces`, ``a F_0 + F_passive``).
 * ``τ_res``: the problem's actuators (reserves, residuals): the inverse-dynamics moment error of
@@ -154,13 +155,16 @@ class EMGAssisted(_Solver):
         if n_a and not np.all(w_act > 0):
             raise ValueError("emg-assisted: moment_weight must be > 0 when the problem has actuators")
         w = np.concatenate([weight, w_act])
-        lo = np.concatenate([np.broadcast_to(-centre, (n_f, n_m)), np.broadcast_to(alo, (n_f, n_a))], axis=1)
+        # the tangent of an EMG muscle's strength may cross zero below â: no activation whose linear
+        # force would be negative (a muscle does not push)
+        a_min = np.where((f0 < 0) & (k > 0), np.clip(-f0 / np.where(k > 0, k, 1.0), 0.0, 1.0), 0.0)
+        lo = np.concatenate([a_min - centre, np.broadcast_to(alo, (n_f, n_a))], axis=1)
         hi = np.concatenate([np.broadcast_to(1.0 - centre, (n_f, n_m)), np.broadcast_to(ahi, (n_f, n_a))], axis=1)
         t1 = _time.perf_counter()
         x, status, _ = solve_box_qp(A, b, w, lo, hi, 2.0, tol=float(self._options["tolerance"]),
                                     max_iter=int(self._options["max_iterations"]))
         t2 = _time.perf_counter()
-        act = np.clip(x[:, :n_m] + centre, 0.0, 1.0)
+        act = np.clip(x[:, :n_m] + centre, a_min, 1.0)
         forces = f0 + k * act
         controls = x[:, n_m:]
         has = ~np.isnan(target)
