@@ -75,9 +75,10 @@ def test_demo_succeeds_and_says_where_the_report_is(demo):
 
 def test_demo_writes_the_documented_layout(demo):
     out, metrics = demo["out"], demo["metrics"]
-    from myoforce.solvers.registry import SOLVERS
+    from myoforce.solvers.registry import NEEDS_CALIBRATION, SOLVERS
 
-    assert list(metrics["methods"]) == list(SOLVERS)  # every registered method is tried, in order
+    # every registered method is tried, in order, but those that need a calibrated EMG-driven model
+    assert list(metrics["methods"]) == [m for m in SOLVERS if m not in NEEDS_CALIBRATION]
     for method, entry in metrics["methods"].items():
         if entry["status"] == "failed" and "n_frames" not in entry:
             assert not (out / method).exists()

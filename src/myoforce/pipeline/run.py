@@ -341,7 +341,8 @@ def run_demo(out="myoforce-demo", *, methods=None, progress: bool | None = True,
     ----------
     out : str or os.PathLike, default "myoforce-demo"
     methods : sequence of str, optional
-        Default: every method of the registry.
+        Default: every method of the registry but those that need a calibrated EMG-driven model
+        (``solvers.registry.NEEDS_CALIBRATION``).
     progress : bool or None
     overwrite : bool
         Replace an earlier demo's outputs in ``out``.
@@ -352,10 +353,11 @@ def run_demo(out="myoforce-demo", *, methods=None, progress: bool | None = True,
         ``result.report_path`` is the HTML report.
     """
     from ..examples import example_model_path, example_trial
-    from ..solvers.registry import SOLVERS
+    from ..solvers.registry import NEEDS_CALIBRATION, SOLVERS
 
     trial, kin = example_trial()
-    config = RunConfig(methods=tuple(methods) if methods else tuple(SOLVERS), id_lowpass_hz=None,
+    default = tuple(m for m in SOLVERS if m not in NEEDS_CALIBRATION)  # the demo has no calibration
+    config = RunConfig(methods=tuple(methods) if methods else default, id_lowpass_hz=None,
                        ik_lowpass_hz=None, source="built-in demo configuration")
     return run_pipeline(example_model_path(), trial, out=out, config=config, kinematics=kin,
                         id_note=DEMO_ID_NOTE, progress=progress, overwrite=overwrite)

@@ -7,7 +7,7 @@ from typing import Callable
 
 from ..errors import SolverError
 
-__all__ = ["SOLVERS", "make_solver", "available_methods"]
+__all__ = ["SOLVERS", "make_solver", "available_methods", "NEEDS_CALIBRATION"]
 
 
 def _so(criterion: str, name: str):
@@ -89,6 +89,11 @@ SOLVERS: dict[str, Callable] = {
     "dynamic-inverse-emg": _by_path("myoforce.optimal_control.dynamic_inverse:DynamicInverse",
                                     name="dynamic-inverse-emg", emg_tracking=True),
 }
+
+
+#: Methods that need ``parameters=`` (an EMG-driven model calibrated on the subject's trials): a run
+#: without a calibration (the demo) leaves them out.
+NEEDS_CALIBRATION = ("emg-driven", "emg-assisted")
 
 
 def available_methods() -> tuple[str, ...]:
