@@ -35,6 +35,8 @@ _COMMANDS = {
     "emg-driven": "myoforce.cli.emg_driven",
     "calibrate-mt": "myoforce.cli.calibrate_mt",
     "batch": "myoforce.cli.batch",
+    "track": "myoforce.cli.track",
+    "predict-gait": "myoforce.cli.predict_gait",
 }
 
 

@@ -37,7 +37,8 @@ from ..errors import ModelError
 from .osim import OsimModel, as_model, quiet_opensim
 
 __all__ = ["ScalarFunction", "TransformAxis", "BodyDefinition", "JointDefinition", "PointDefinition",
-           "MultibodyDefinition", "multibody_definition", "simm_spline_coefficients"]
+           "MultibodyDefinition", "multibody_definition", "simm_spline_coefficients", "ContactSphereDefinition",
+           "contact_spheres", "CoordinateActuatorDefinition", "coordinate_actuators"]
 
 
 @dataclass(frozen=True)
@@ -410,3 +411,130 @@ def multibody_definition(model) -> MultibodyDefinition:
     g = _vec(om.getGravity())
     return MultibodyDefinition(m.name, coordinates, rotational, ranges, defaults, locked, g, tuple(bodies),
                                tuple(joints), tuple(markers))
+
+
+@dataclass(frozen=True)
+class ContactSphereDefinition:
+    """A smooth sphere-on-ground contact (OpenSim's SmoothSphereHalfSpaceForce) as plain numbers.
+
+    Attributes
+    ----------
+    name : str
+    body : int
+        Index of the body that carries the sphere.
+    location : ndarray of shape (3,), m
+        Sphere centre in the body frame.
+    radius : float, m
+    plane_normal : ndarray of shape (3,)
+        Unit normal of the ground half space, in ground, pointing into the ground (the half space
+        frame's x axis: OpenSim's "direction of contact").
+    plane_point : ndarray of shape (3,), m
+        A point of the ground plane, in ground.
+    stiffness : float, N/m^2
+    dissipation : float, s/m
+    static_friction, dynamic_friction : float
+    viscous_friction : float, s/m
+    transition_velocity : float, m/s
+    constant_contact_force : float
+        The smoothing constant ``cf`` (OpenSim's ``derivative_smoothing``).
+    hertz_smoothing, hunt_crossley_smoothing : float
+        ``bd`` (1/m) and ``bv`` (s/m).
+    """
+
+    name: str
+    body: int
+    location: np.ndarray
+    radius: float
+    plane_normal: np.ndarray
+    plane_point: np.ndarray
+    stiffness: float
+    dissipation: float
+    static_friction: float
+    dynamic_friction: float
+    viscous_friction: float
+    transition_velocity: float
+    constant_contact_force: float = 1e-5
+    hertz_smoothing: float = 300.0
+    hunt_crossley_smoothing: float = 50.0
+
+
+def contact_spheres(model) -> tuple[ContactSphereDefinition, ...]:
+    """The SmoothSphereHalfSpaceForce components of an OpenSim model, in model order.
+
+    Each force's sphere (ContactSphere on a body) and half space (ContactHalfSpace fixed to
+    ground) are read through its sockets; disabled forces are skipped.
+
+    Raises
+    ------
+    ModelError
+        A half space that is not fixed to ground.
+    """
+    osim = import_opensim()
+    m: OsimModel = as_model(model)
+    om = m.opensim_model
+    with quiet_opensim(osim):
+        om.initSystem()
+    bs = om.getBodySet()
+    index = {bs.get(i).getName(): i for i in range(bs.getSize())}
+    out = []
+    # the force set and the model's own components (Moco's 2D_gait.osim keeps its contacts there)
+    for f in om.getComponentsList():
+        if f.getConcreteClassName() != "SmoothSphereHalfSpaceForce":
+            continue
+        s = osim.SmoothSphereHalfSpaceForce.safeDownCast(f)
+        if not s.get_appliesForce():
+            continue
+        sphere = osim.ContactSphere.safeDownCast(s.getConnectee("sphere"))
+        half = osim.ContactHalfSpace.safeDownCast(s.getConnectee("half_space"))
+        where = f"SmoothSphereHalfSpaceForce {f.getName()!r}"
+        if half.getFrame().findBaseFrame().getName() != om.getGround().getName():
+            raise ModelError(f"{where}: the half space is not fixed to ground")
+        body = sphere.getFrame().findBaseFrame().getName()
+        if body not in index:
+            raise ModelError(f"{where}: the sphere's frame is not on a body of the model")
+        xs = _transform(sphere.getFrame().findTransformInBaseFrame())
+        centre = xs[:3, :3] @ _vec(sphere.get_location()) + xs[:3, 3]
+        xh = _transform(half.getFrame().findTransformInBaseFrame())
+        rot = half.getTransform()  # the half space's own frame in its frame (orientation, location)
+        xo = xh @ _transform(rot)
+        out.append(ContactSphereDefinition(
+            f.getName(), index[body], centre, float(sphere.getRadius()), xo[:3, 0].copy(), xo[:3, 3].copy(),
+            float(s.get_stiffness()), float(s.get_dissipation()), float(s.get_static_friction()),
+            float(s.get_dynamic_friction()), float(s.get_viscous_friction()), float(s.get_transition_velocity()),
+            float(s.get_constant_contact_force()), float(s.get_hertz_smoothing()),
+            float(s.get_hunt_crossley_smoothing())))
+    return tuple(out)
+
+
+@dataclass(frozen=True)
+class CoordinateActuatorDefinition:
+    """An ideal actuator of one coordinate: generalized force ``optimal_force * control``.
+
+    optimal_force : N*m or N; min_control, max_control : bounds of the control (1).
+    """
+
+    name: str
+    coordinate: str
+    optimal_force: float
+    min_control: float = -np.inf
+    max_control: float = np.inf
+
+
+def coordinate_actuators(model) -> tuple[CoordinateActuatorDefinition, ...]:
+    """The enabled CoordinateActuators of an OpenSim model (force set and model components)."""
+    osim = import_opensim()
+    m: OsimModel = as_model(model)
+    om = m.opensim_model
+    with quiet_opensim(osim):
+        om.initSystem()
+    out = []
+    for c in om.getComponentsList():
+        if c.getConcreteClassName() != "CoordinateActuator":
+            continue
+        a = osim.CoordinateActuator.safeDownCast(c)
+        if not a.get_appliesForce():
+            continue
+        lo, hi = float(a.getMinControl()), float(a.getMaxControl())
+        out.append(CoordinateActuatorDefinition(a.getName(), a.get_coordinate(), float(a.getOptimalForce()),
+                                                lo if np.isfinite(lo) else -np.inf, hi if np.isfinite(hi) else np.inf))
+    return tuple(out)

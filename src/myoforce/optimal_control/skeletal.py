@@ -195,6 +195,17 @@ class SkeletalModel:
         return ca.Function(name, [q, qd, qdd], [x, ca.reshape(v, 3, n), ca.reshape(a, 3, n)],
                            ["q", "qd", "qdd"], ["position", "velocity", "acceleration"])
 
+    def body_motion(self, body: str):
+        """casadi.Function ``(q, qd) -> (R (3, 3), origin (3,), origin velocity (3,), angular velocity (3,))``
+        of body ``body`` in ground."""
+        ca = import_casadi()
+        b = self.definition.body_index(body)
+        omega, _ = self._angular(ca, b)
+        o = self._pos[b]
+        v = ca.jtimes(o, self._q, self._qd)
+        return ca.Function(f"motion_{body}", [self._q, self._qd], [self._rot[b], o, v, omega],
+                           ["q", "qd"], ["R", "origin", "velocity", "angular_velocity"])
+
     def body_point(self, body: str):
         """casadi.Function ``(q, qd, location) -> (position, velocity)`` (3,) of a point of ``body``
         whose location (3,) m in the body frame is itself an input (e.g. an identified contact point)."""

@@ -32,7 +32,6 @@ SIAM, 2010 (trapezoidal collocation).
 
 from __future__ import annotations
 
-import time as _time
 from dataclasses import dataclass, field
 from typing import Mapping, Sequence
 
@@ -44,7 +43,8 @@ from ..errors import ModelError
 from ..model.multibody import MultibodyDefinition
 
 __all__ = ["TrackingData", "TrackingOptions", "TrackingSolution", "tracking_data", "solve_tracking",
-           "tracking_metrics", "FOOT_MARKER_WEIGHT", "MARKER_WEIGHT", "GRF_WEIGHT"]
+           "tracking_metrics", "marker_cost", "marker_positions", "ground_reaction_model", "FOOT_MARKER_WEIGHT",
+           "MARKER_WEIGHT", "GRF_WEIGHT"]
 
 #: Marker weights of Moissenet et al. (2019): 30, and 50 for the foot markers.
 MARKER_WEIGHT = 30.0
@@ -76,6 +76,12 @@ class TrackingData:
         IK coordinates and their derivatives (the initial guess and the reference of the metrics).
     tau : ndarray of shape (n_nodes, n_coordinates)
         ID generalized forces (the initial guess), N*m / N.
+    emg : ndarray of shape (n_nodes, n_channels) or None
+        Normalized EMG envelopes (1) at the nodes, the excitations tracked.
+    emg_labels : tuple of str
+        The channels of ``emg``.
+    emg_mapping : mapping of str to tuple of str
+        Channel -> the model muscles whose excitation tracks it.
     """
 
     time: np.ndarray
@@ -92,6 +98,9 @@ class TrackingData:
     qd: np.ndarray
     qdd: np.ndarray
     tau: np.ndarray
+    emg: np.ndarray | None = None
+    emg_labels: tuple[str, ...] = ()
+    emg_mapping: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
 
     @property
     def n_nodes(self) -> int:
@@ -115,6 +124,9 @@ class TrackingOptions:
     torque_weight : float, 1/(N*m)^2
         On the joint torques.
     acceleration_weight : float, 1/(rad/s^2)^2
+    jerk_weight : float, 1/(rad/s^3)^2
+        On the node-to-node rate of the accelerations (trapezoidal collocation leaves their
+        node-to-node oscillation free; docs/optimal_control.md).
     contact_margins : (float, float), s
         Contact mode: the contact is enforced from this long after the first stance node to this
         long before the last one; in between the margins and the stance ends the GRF acts at the
@@ -139,6 +151,7 @@ class TrackingOptions:
     residual_weight: float = 1e-3
     torque_weight: float = 1e-4
     acceleration_weight: float = 1e-5
+    jerk_weight: float = 1e-6
     tolerance: float = 1e-6
     contact_margins: tuple[float, float] | str = (0.0, 0.0)
     still_speed: float = 0.1
@@ -285,18 +298,64 @@ def tracking_data(model, trial: Trial, kinematics: Kinematics, moments: JointMom
 # --------------------------------------------------------------------------------------------- #
 # the NLP (CasADi worker)
 
-_SCALE_QD = 5.0       # rad/s, m/s
-_SCALE_QDD = 50.0     # rad/s^2, m/s^2
-_SCALE_TAU = 100.0    # N*m, N
-_SCALE_F = 500.0      # N
+
+def marker_cost(tr, data: TrackingData, unit: float = 1e3):
+    """The weighted trapezoidal mean of the sagittal (x, y) marker errors, in ``unit`` per m squared
+    (1e3: mm), and the function ``q -> markers`` used (CasADi)."""
+    ca = import_casadi()
+    defn = tr.definition
+    pts = [defn.marker(name) for name in data.marker_names]
+    fn = tr.skel.point_positions(pts).map(tr.nn)
+    mk = fn(tr.Q)  # (3, n_nodes * n_markers), node-major blocks
+    target = np.transpose(data.markers, (2, 0, 1)).reshape(3, -1)
+    valid = np.isfinite(target)
+    w = np.tile(np.asarray(data.marker_weights, dtype=float), tr.nn)[None, :] * valid
+    w[2, :] = 0.0  # sagittal plane: x, y only
+    qw = np.repeat(tr.weights, len(pts))[None, :]
+    err = (mk - ca.DM(np.where(valid, target, 0.0))) * unit
+    return ca.sum2(ca.sum1(ca.DM(w * qw) * err ** 2)), fn
 
 
-def _ground_coordinates(definition: MultibodyDefinition) -> list[int]:
-    out = []
-    for j in definition.joints:
-        if j.parent == -1:
-            out += [a.coordinate for a in j.axes if a.coordinate is not None]
-    return sorted(set(out))
+def marker_positions(fn, q: np.ndarray, n_markers: int) -> np.ndarray:
+    """Markers (n_nodes, n_markers, 3) of ``fn`` (from :func:`marker_cost`) at ``q`` (n_nodes, n)."""
+    return np.asarray(fn(q.T)).reshape(3, q.shape[0], n_markers).transpose(1, 2, 0)
+
+
+def ground_reaction_model(tr, data: TrackingData, mode: str, contact_margins, still_speed: float,
+                          location_guess=None):
+    """The ground reaction of a tracking problem: controls at the measured centre of pressure
+    (``"measured_grf"``) or at a foot point held on the ground over the contact nodes
+    (``"contact"``, elsewhere in the stance at the centre of pressure).
+
+    Returns
+    -------
+    dict: ``F`` (3, n_nodes) and its variables ``F_var``, ``point`` (3, n_nodes), ``torque``
+    (3, n_nodes) array, ``on`` (n_nodes,) bool contact nodes, and in the contact mode the
+    variables ``location``, ``ground`` and their guesses ``location0``, ``ground0``.
+    """
+    ca = import_casadi()
+    nn = tr.nn
+    cop = np.nan_to_num(np.asarray(data.grf_point, dtype=float)).T
+    out = {"on": np.zeros(nn, dtype=bool)}
+    if mode == "contact":
+        loc0, ground0 = _contact_point_guess(tr.skel, data)
+        if location_guess is not None:
+            loc0 = np.asarray(location_guess[0], dtype=float)
+            ground0 = np.append(np.asarray(location_guess[1], dtype=float)[:2], 0.0)
+        st = _contact_nodes(data, contact_margins, tr.skel, loc0, still_speed)
+        pos, R_C, P_C = tr.point_contact(data.grf_body, st)
+        on = out["on"]
+        on[st] = True
+        point = ca.horzcat(*[pos[:, k] if on[k] else ca.DM(cop[:, k]) for k in range(nn)])
+        torque = np.where(on[None, :], 0.0, data.grf_torque.T)
+        out.update(location=R_C, ground=P_C, location0=loc0, ground0=ground0)
+    elif mode == "measured_grf":
+        point, torque = ca.DM(cop), np.asarray(data.grf_torque, dtype=float).T
+    else:
+        raise ValueError(f"mode must be 'measured_grf' or 'contact', got {mode!r}")
+    F, F_var = tr.ground_reaction(data.grf_body, data.stance, point, torque)
+    out.update(F=F, F_var=F_var, point=point, torque=torque)
+    return out
 
 
 def solve_tracking(definition: MultibodyDefinition, data: TrackingData,
@@ -320,138 +379,55 @@ def solve_tracking(definition: MultibodyDefinition, data: TrackingData,
         raise ValueError(f"data coordinates {data.coordinates} differ from the model's {definition.coordinates}")
     if options.mode not in ("measured_grf", "contact"):
         raise ValueError(f"TrackingOptions.mode must be 'measured_grf' or 'contact', got {options.mode!r}")
-    from .skeletal import SkeletalModel
+    from .gait_nlp import SCALE, GaitTranscription, MusculoskeletalModel
 
     ca = import_casadi()
-    t_build = _time.perf_counter()
-    skel = SkeletalModel(definition)
-    n, nn = definition.n_coordinates, data.n_nodes
-    h = np.diff(data.time)
-    duration = float(data.time[-1] - data.time[0])
-    base = _ground_coordinates(definition)
-    joint = [k for k in range(n) if k not in base]
-    contact = options.mode == "contact"
-
-    opti = ca.Opti()
-    Q = opti.variable(n, nn)
-    QD = _SCALE_QD * opti.variable(n, nn)
-    QDD = _SCALE_QDD * opti.variable(n, nn)
-    TAU = _SCALE_TAU * opti.variable(n, nn)
-    stance_idx = np.flatnonzero(data.stance)
-    F_st = _SCALE_F * opti.variable(2, stance_idx.size)  # x, y components in stance
-    cols, j = [], 0
-    for k in range(nn):
-        if data.stance[k]:
-            cols.append(ca.vertcat(F_st[:, j], 0))
-            j += 1
-        else:
-            cols.append(ca.MX.zeros(3, 1))
-    F = ca.horzcat(*cols)
-
-    # collocation defects (trapezoidal)
-    Hm = ca.repmat(ca.DM(h).T, n, 1)
-    opti.subject_to(Q[:, 1:] - Q[:, :-1] - 0.5 * Hm * (QD[:, 1:] + QD[:, :-1]) == 0)
-    opti.subject_to((QD[:, 1:] - QD[:, :-1] - 0.5 * Hm * (QDD[:, 1:] + QDD[:, :-1])) / _SCALE_QD == 0)
-    ext = skel.external_generalized_force(data.grf_body).map(nn)
-    id_map = skel.inverse_dynamics.map(nn)
-    if contact:
-        # one contact point fixed in the foot (location identified) and fixed on the ground
-        # (position identified) over the stance nodes: position and velocity constraints; the
-        # ground reaction acts at that point, without a free moment (Moissenet et al. 2019)
-        pt = skel.body_point(data.grf_body)
-        loc0, ground0 = _contact_point_guess(skel, data)
-        R_C = opti.variable(2)
-        P_C = opti.variable(2)
-        loc = ca.vertcat(R_C, 0)
-        pos, vel = pt.map(nn)(Q, QD, ca.repmat(loc, 1, nn))
-        st = _contact_nodes(data, options.contact_margins, skel, loc0, options.still_speed)
-        opti.subject_to(pos[:2, st] - ca.repmat(P_C, 1, len(st)) == 0)
-        opti.subject_to(vel[:2, st] / _SCALE_QD == 0)
-        opti.subject_to(opti.bounded(-0.3, R_C, 0.3))
-        # the contact nodes: GRF at the contact point, no couple; other stance nodes (within the
-        # margins): at the measured centre of pressure with the measured free moment
-        on = np.zeros(nn, dtype=bool)
-        on[st] = True
-        cop = np.nan_to_num(data.grf_point).T
-        point = ca.horzcat(*[pos[:, k] if on[k] else ca.DM(cop[:, k]) for k in range(nn)])
-        torque = ca.DM(np.where(on[None, :], 0.0, data.grf_torque.T))
-    else:
-        point = ca.DM(np.nan_to_num(data.grf_point).T)
-        torque = ca.DM(data.grf_torque.T)
-    residual = id_map(Q, QD, QDD) - TAU - ext(Q, F, point, torque)
-    opti.subject_to(residual / _SCALE_TAU == 0)
-
-    # cost
-    pts = [definition.marker(name) for name in data.marker_names]
-    mk = skel.point_positions(pts).map(nn)(Q)  # 3 x (n_markers * nn), node-major blocks
-    target = np.transpose(data.markers, (2, 0, 1)).reshape(3, -1)  # (3, nn * n_markers)
-    valid = np.isfinite(target)
-    err = (mk - ca.DM(np.where(valid, target, 0.0))) * 1e3  # mm
-    wmk = np.tile(data.marker_weights, nn)[None, :] * valid  # (3, nn * n_markers)
-    wmk[2, :] = 0.0  # sagittal plane: x, y only
-    quad = np.zeros(nn)  # trapezoidal quadrature weights / duration
-    quad[:-1] += 0.5 * h
-    quad[1:] += 0.5 * h
-    quad /= duration
-    qw = np.repeat(quad, len(pts))[None, :]
-    j_markers = ca.sum2(ca.sum1(ca.DM(wmk * qw) * err ** 2))
-    f_meas = ca.DM(data.grf_force[:, :2].T)
-    qs = ca.DM(quad[None, :])
-    j_grf = options.grf_weight * ca.sum2(ca.sum1((F[:2, :] - f_meas) ** 2) * qs)
-    j_res = options.residual_weight * ca.sum2(ca.sum1(TAU[base, :] ** 2) * qs) if base else 0
-    j_tau = options.torque_weight * ca.sum2(ca.sum1(TAU[joint, :] ** 2) * qs) if joint else 0
-    j_acc = options.acceleration_weight * ca.sum2(ca.sum1(QDD ** 2) * qs)
+    # the joint torques are the "reserves" of the transcription, scaled by 100 N*m and unbounded
+    tr = GaitTranscription(MusculoskeletalModel(definition), data.n_nodes, time=data.time, base_forces=True,
+                           reserve_force=SCALE["tau"])
+    n, nn = tr.n, tr.nn
+    grf = ground_reaction_model(tr, data, options.mode, options.contact_margins, options.still_speed)
+    tr.dynamics()
+    j_markers, markers_fn = marker_cost(tr, data)
+    F = grf["F"]
+    cost = (j_markers + options.grf_weight * tr.mean((F[:2, :] - ca.DM(data.grf_force[:, :2].T)) ** 2)
+            + options.acceleration_weight * tr.mean(tr.QDD ** 2) + options.jerk_weight * tr.rate(tr.QDD))
+    if tr.TB is not None:
+        cost = cost + options.residual_weight * tr.mean(tr.TB ** 2)
+    if tr.TR is not None:
+        cost = cost + options.torque_weight * tr.mean(tr.TR ** 2)
+    stance = np.asarray(data.stance, dtype=bool)
+    initial = {tr.Q: data.q.T, tr.QD: data.qd.T, tr.QDD: data.qdd.T}
+    if tr.TB is not None:
+        initial[tr.TB] = data.tau[:, tr.base].T
+    if tr.TR is not None:
+        initial[tr.TR] = data.tau[:, tr.joint].T
+    if stance.any():
+        initial[grf["F_var"]] = data.grf_force[stance, :2].T
+    if options.mode == "contact":
+        initial[grf["location"]] = grf["location0"][:2]
+        initial[grf["ground"]] = grf["ground0"][:2]
     scale_cost = 1e-3
-    opti.minimize(scale_cost * (j_markers + j_grf + j_res + j_tau + j_acc))
-
-    # bounds: the model's ranges widened by 10 degrees (IK may step slightly outside)
-    lo = definition.ranges[:, 0] - np.where(definition.rotational, np.deg2rad(10), 0.5)
-    hi = definition.ranges[:, 1] + np.where(definition.rotational, np.deg2rad(10), 0.5)
-    for k in range(n):
-        opti.subject_to(opti.bounded(lo[k], Q[k, :], hi[k]))
-
-    # initial guess
-    opti.set_initial(Q, data.q.T)
-    opti.set_initial(QD, data.qd.T)
-    opti.set_initial(QDD, data.qdd.T)
-    opti.set_initial(TAU, data.tau.T)
-    if stance_idx.size:
-        opti.set_initial(F_st, data.grf_force[stance_idx, :2].T)
-    if contact:
-        opti.set_initial(R_C, loc0[:2])
-        opti.set_initial(P_C, ground0[:2])
-    opti.solver("ipopt", {"print_time": False, "expand": False},
-                {"tol": options.tolerance, "max_iter": int(options.max_iterations),
-                 "print_level": int(options.print_level), "linear_solver": "mumps",
-                 "mu_strategy": "adaptive", "sb": "yes"})
-    build = _time.perf_counter() - t_build
-    t0 = _time.perf_counter()
-    try:
-        sol = opti.solve()
-        val = sol.value
-        stats = sol.stats()
-    except RuntimeError:
-        val = opti.debug.value
-        stats = opti.stats()
-    solve = _time.perf_counter() - t0
-    status = str(stats.get("return_status", "unknown"))
-    qv, qdv, qddv, tauv = (np.asarray(val(x)).reshape(n, nn).T for x in (Q, QD, QDD, TAU))
-    fv = np.asarray(val(F)).reshape(3, nn).T
-    pv = np.asarray(val(point)).reshape(3, nn)
-    tv = np.asarray(val(torque)).reshape(3, nn)
-    markers = np.asarray(skel.point_positions(pts).map(nn)(qv.T)).reshape(3, nn, len(pts)).transpose(1, 2, 0)
-    res = np.asarray(id_map(qv.T, qdv.T, qddv.T) - ext(qv.T, fv.T, pv, tv)).T - tauv
-    d_q = qv[1:] - qv[:-1] - 0.5 * h[:, None] * (qdv[1:] + qdv[:-1])
-    d_qd = qdv[1:] - qdv[:-1] - 0.5 * h[:, None] * (qddv[1:] + qddv[:-1])
-    defects = np.maximum(np.abs(d_q).max(axis=1), np.abs(d_qd).max(axis=1))
+    res = tr.solve(cost, initial, tolerance=options.tolerance, max_iterations=options.max_iterations,
+                   print_level=options.print_level, cost_scale=scale_cost)
+    val = res.value
+    qv, qdv, qddv = (tr.values(val, x, n) for x in (tr.Q, tr.QD, tr.QDD))
+    tau = np.zeros((nn, n))
+    if tr.TB is not None:
+        tau[:, tr.base] = tr.values(val, tr.TB, len(tr.base))
+    if tr.TR is not None:
+        tau[:, tr.joint] = tr.values(val, tr.TR, len(tr.joint))
+    viol = tr.violations(val)
+    defects = np.maximum(viol["q defects (rad, m)"], viol["qd defects (rad/s, m/s)"])[:-1]
     extra = {}
-    if contact:
-        extra = {"contact_location": np.append(np.asarray(val(R_C)).ravel(), 0.0),
-                 "contact_ground": np.asarray(val(P_C)).ravel()}
-    return TrackingSolution(data.time, data.coordinates, qv, qdv, qddv, tauv, fv, markers,
-                            status == "Solve_Succeeded", status, int(stats.get("iter_count", -1)), solve,
-                            build, float(val(opti.f)) / scale_cost, defects, np.abs(res).max(axis=1), pv.T,
-                            tv.T, options, **extra)
+    if options.mode == "contact":
+        extra = {"contact_location": np.append(np.asarray(val(grf["location"])).ravel(), 0.0),
+                 "contact_ground": np.asarray(val(grf["ground"])).ravel()}
+    return TrackingSolution(data.time, data.coordinates, qv, qdv, qddv, tau, tr.values(val, F, 3),
+                            marker_positions(markers_fn, qv, len(data.marker_names)), res.success, res.status,
+                            res.iterations, res.solve_time, res.build_time, float(val(cost)), defects,
+                            viol["dynamics (N*m, N)"], tr.values(val, grf["point"], 3), np.asarray(grf["torque"]).T.copy(),
+                            options, **extra)
 
 
 def _contact_nodes(data: TrackingData, margins, skel, location, still_speed: float) -> list[int]:
