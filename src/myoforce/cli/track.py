@@ -6,7 +6,7 @@
                    [--emg-normalize auto|c3d|peak|mvc:FILE[,FILE...]] [--strength-bounds LO HI]
                    [--no-periodicity] [--max-iterations N] [--overwrite] [--progress/--no-progress]
 
-Writes DIR/kinematics.sto, speeds.sto, grf.sto, excitations.sto, activations.sto, forces.sto
+Writes DIR/kinematics.sto, speeds.sto, accelerations.sto, grf.sto, excitations.sto, activations.sto, forces.sto
 (musculotendon and pelvis forces), contact_forces.sto, strengths.sto, emg.sto, initial_guess/,
 track.json and report.html (the paper's metrics for the initial guess and the result).
 Exit status 0 when IPOPT converged ("Solve_Succeeded"), 3 when it did not (the last iterate and the
@@ -28,9 +28,10 @@ def add_parser(subparsers) -> None:
     p.add_argument("--mode", default="contact", choices=("contact", "measured_grf"),
                    help="contact: one foot point held on the ground in stance (the paper's); measured_grf: the GRF "
                         "acts at the measured centre of pressure (default contact)")
-    p.add_argument("--contact-window", default="whole", choices=("whole", "still"),
-                   help="contact mode: the contact over the whole stance (the paper's) or only where the foot "
-                        "point is still in the IK (< 0.1 m/s)")
+    p.add_argument("--contact-window", default="still", choices=("whole", "still"),
+                   help="contact mode: the contact only where the foot point is still in the IK (< 0.1 m/s; default, "
+                        "chosen on the calibration trial normal01) or over the whole stance (the paper's literal "
+                        "phase; the equinus foot rolls on the forefoot there)")
     p.add_argument("--tendon", default="rigid", choices=("rigid", "elastic"))
     p.add_argument("--no-emg", action="store_true", help="no EMG tracking (every muscle least-squares)")
     p.add_argument("--intervals", type=int, default=50, help="mesh intervals over the cycle (default 50)")
@@ -39,7 +40,8 @@ def add_parser(subparsers) -> None:
     p.add_argument("--emg-normalize", default="auto", metavar="auto|c3d|peak|mvc:FILE",
                    help="EMG normalization (default auto: the C3D's stored normalized envelopes when present, "
                         "else the trial peak)")
-    p.add_argument("--strength-bounds", nargs=2, type=float, default=(0.5, 2.0), metavar=("LO", "HI"))
+    p.add_argument("--strength-bounds", nargs=2, type=float, default=(0.2, 5.0), metavar=("LO", "HI"),
+                   help="bounds of the identified strength (max isometric force) scale factors (default 0.2 5)")
     p.add_argument("--no-periodicity", action="store_true")
     p.add_argument("--max-iterations", type=int, default=1000)
     p.add_argument("--overwrite", action="store_true", help="replace an earlier run's outputs in DIR")

@@ -1,10 +1,10 @@
 """Muscle forces and activation dynamics of a full-dynamics problem, from :mod:`myoforce.muscle`.
 
-Nothing here is new physics. Per muscle, the De Groote et al. (2016) curves
-(:mod:`myoforce.muscle.curves_degroote2016`) with the muscle's own constants, the constant-width
-pennation geometry and the rigid or elastic tendon of :mod:`myoforce.muscle.tendon`, and the smooth
-activation dynamics :class:`~myoforce.muscle.ActivationDynamicsDeGroote2016` are evaluated on CasADi
-symbols at one node; the problems map them over the mesh.
+Nothing here is new physics, and no muscle model is assembled twice: the curve and activation
+groups of :mod:`.muscle_model` (the muscle-redundancy problem's: De Groote et al. 2016 curves with
+each muscle's constants, :class:`~myoforce.muscle.ActivationDynamicsDeGroote2016`, De Groote's
+implicit tendon residual) are evaluated on CasADi symbols at one node (a row of shape
+(1, n_muscles)); the problems map them over the mesh.
 
 * rigid tendon: ``F = s F_max (a f_L(l̃_M) f_V(ṽ_M) + f_P(l̃_M) + β ṽ_M) cos φ`` along the tendon,
   with the fiber kinematics of :func:`~myoforce.muscle.rigid_tendon_fiber_kinematics`;
@@ -29,16 +29,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..backends import import_casadi
-from ..muscle import (
-    ActivationDynamicsDeGroote2016,
-    FiberForceLengthActiveDeGroote2016,
-    FiberForceLengthPassiveDeGroote2016,
-    FiberForceVelocityDeGroote2016,
-    MuscleCurves,
-    TendonForceLengthDeGroote2016,
-    rigid_tendon_fiber_kinematics,
-    tendon_force_state_residual,
-)
+from ..muscle import MuscleCurves, rigid_tendon_fiber_kinematics
+from .muscle_model import (activation_derivative, activation_groups, by_groups, degroote_curve_groups,
+                           tendon_equilibrium_residual)
 
 __all__ = ["MuscleSet", "muscle_set", "muscle_curves", "rigid_tendon_force", "elastic_tendon_residual",
            "activation_rate", "TENDONS"]
@@ -90,6 +83,23 @@ class MuscleSet:
     def index(self, name: str) -> int:
         return self.names.index(name)
 
+    @property
+    def extras(self) -> dict[str, np.ndarray]:
+        """The per-muscle constants under :class:`~myoforce.data.MuscleParameters`' extras keys (what
+        :func:`~myoforce.optimal_control.muscle_model.degroote_curve_groups` and
+        :func:`~myoforce.optimal_control.muscle_model.activation_groups` read)."""
+        return {"activation_time_constant": self.activation_time_constant,
+                "deactivation_time_constant": self.deactivation_time_constant,
+                "tendon_strain_at_max_isometric_force": self.tendon_strain,
+                "passive_fiber_strain_at_max_isometric_force": self.passive_strain,
+                "active_force_width_scale": self.active_width_scale, "fiber_damping": self.fiber_damping}
+
+    def fiber_parameters(self) -> dict[str, np.ndarray]:
+        """The fiber and tendon lengths, pennation and velocity, as keyword arrays."""
+        return dict(optimal_fiber_length=self.optimal_fiber_length, tendon_slack_length=self.tendon_slack_length,
+                    pennation_angle_at_optimal=self.pennation_angle_at_optimal,
+                    max_contraction_velocity=self.max_contraction_velocity)
+
 
 def _extra(parameters, key: str, default: float) -> np.ndarray:
     n = parameters.n_muscles
@@ -128,37 +138,40 @@ def muscle_set(parameters, *, fiber_damping: float | None = None) -> MuscleSet:
 
 
 def muscle_curves(muscles: MuscleSet, i: int) -> MuscleCurves:
-    """The De Groote (2016) curves of muscle ``i`` with its constants."""
-    return MuscleCurves(
-        active_force_length=FiberForceLengthActiveDeGroote2016(width_scale=float(muscles.active_width_scale[i])),
-        passive_force_length=FiberForceLengthPassiveDeGroote2016(strain_at_one_norm_force=float(muscles.passive_strain[i])),
-        force_velocity=FiberForceVelocityDeGroote2016(),
-        tendon_force_length=TendonForceLengthDeGroote2016(strain_at_one_norm_force=float(muscles.tendon_strain[i])),
-    )
+    """The De Groote (2016) curves of muscle ``i`` with its constants (its :mod:`.muscle_model` group)."""
+    for g in degroote_curve_groups(muscles):
+        if i in g.columns:
+            return g.curves
+    raise IndexError(f"muscle index {i} out of range for {muscles.n_muscles} muscles")
 
 
-def _params(muscles: MuscleSet, i: int) -> dict:
-    return dict(optimal_fiber_length=float(muscles.optimal_fiber_length[i]),
-                tendon_slack_length=float(muscles.tendon_slack_length[i]),
-                pennation_angle_at_optimal=float(muscles.pennation_angle_at_optimal[i]),
-                max_contraction_velocity=float(muscles.max_contraction_velocity[i]))
+def _row(ca, x, m):
+    """A CasADi column (m, 1) or row as a row (1, m), the layout of :mod:`.muscle_model`."""
+    return x.T if x.shape[0] == m and x.shape[1] == 1 and m != 1 else x
 
 
 def rigid_tendon_force(muscles: MuscleSet, lengths, velocities, activations):
     """Musculotendon forces with a rigid tendon at full strength, N (CasADi column, n_muscles).
 
     ``lengths`` m, ``velocities`` m/s (lengthening positive), ``activations`` 1: CasADi columns.
+    ``F = F_max (a f_L f_V + f_P + β ṽ_M) cos φ`` with the curves of each muscle's group.
     """
     ca = import_casadi()
-    rows = []
-    for i in range(muscles.n_muscles):
-        c = muscle_curves(muscles, i)
-        k = rigid_tendon_fiber_kinematics(lengths[i], velocities[i], **_params(muscles, i))
+    m = muscles.n_muscles
+    fmax = np.asarray(muscles.max_isometric_force, dtype=float)
+    params = muscles.fiber_parameters()
+
+    def force(g, lmt, vmt, a):
+        cols = list(g.columns)
+        k = rigid_tendon_fiber_kinematics(lmt, vmt, **{key: v[cols] for key, v in params.items()})
+        c = g.curves
         lm, vm = k.normalized_fiber_length, k.normalized_fiber_velocity
-        fm = activations[i] * c.active_force_length(lm) * c.force_velocity(vm) + c.passive_force_length(lm) \
-            + float(muscles.fiber_damping[i]) * vm
-        rows.append(float(muscles.max_isometric_force[i]) * fm * k.cos_pennation_angle)
-    return ca.vertcat(*rows)
+        fm = a * c.active_force_length(lm) * c.force_velocity(vm) + c.passive_force_length(lm) + g.fiber_damping * vm
+        return ca.DM(fmax[cols][None, :]) * fm * k.cos_pennation_angle
+
+    rows = by_groups(degroote_curve_groups(muscles), force, _row(ca, lengths, m), _row(ca, velocities, m),
+                     _row(ca, activations, m))
+    return rows.T
 
 
 def elastic_tendon_residual(muscles: MuscleSet, lengths, velocities, activations, tendon_forces,
@@ -166,23 +179,19 @@ def elastic_tendon_residual(muscles: MuscleSet, lengths, velocities, activations
     """De Groote's implicit tendon dynamics ``f̃_T - F̃_M cos φ`` (CasADi column, n_muscles, 1).
 
     ``tendon_forces`` normalized (1), ``tendon_force_derivatives`` 1/s; the musculotendon force is
-    ``F_max f̃_T``.
+    ``F_max f̃_T`` (:func:`~myoforce.optimal_control.muscle_model.tendon_equilibrium_residual`).
     """
     ca = import_casadi()
-    rows = []
-    for i in range(muscles.n_muscles):
-        rows.append(tendon_force_state_residual(
-            tendon_forces[i], tendon_force_derivatives[i], activations[i], lengths[i], velocities[i],
-            curves=muscle_curves(muscles, i), fiber_damping=float(muscles.fiber_damping[i]), **_params(muscles, i)))
-    return ca.vertcat(*rows)
+    m = muscles.n_muscles
+    r = tendon_equilibrium_residual(degroote_curve_groups(muscles), _row(ca, tendon_forces, m),
+                                    _row(ca, tendon_force_derivatives, m), _row(ca, activations, m),
+                                    _row(ca, lengths, m), _row(ca, velocities, m), **muscles.fiber_parameters())
+    return r.T
 
 
 def activation_rate(muscles: MuscleSet, activations, excitations):
-    """da/dt (CasADi column, n_muscles, 1/s) of De Groote's smooth activation dynamics per muscle."""
+    """da/dt (CasADi column, n_muscles, 1/s) of De Groote's smooth activation dynamics per muscle
+    (:func:`~myoforce.optimal_control.muscle_model.activation_derivative`)."""
     ca = import_casadi()
-    rows = []
-    for i in range(muscles.n_muscles):
-        dyn = ActivationDynamicsDeGroote2016(activation_time_constant=float(muscles.activation_time_constant[i]),
-                                             deactivation_time_constant=float(muscles.deactivation_time_constant[i]))
-        rows.append(dyn.derivative(activations[i], excitations[i]))
-    return ca.vertcat(*rows)
+    m = muscles.n_muscles
+    return activation_derivative(activation_groups(muscles), _row(ca, activations, m), _row(ca, excitations, m)).T

@@ -53,8 +53,9 @@ from .muscle_dynamics import TENDONS, MuscleSet
 __all__ = ["MuscleTrackingOptions", "MuscleTrackingSolution", "solve_muscle_tracking", "TrackedCycle", "track_cycle",
            "static_optimization_guess", "EMG_WEIGHT", "ACTIVATION_WEIGHT"]
 
-#: EMG tracking weight of Moissenet et al. (2019) (w_e = 1; excitations in % here).
-EMG_WEIGHT = 1.0
+#: EMG tracking weight per %^2 (Moissenet et al. 2019 give w_e = 1 without units; 30 per %^2 here, chosen
+#: on the calibration trial normal01, docs/optimal_control.md).
+EMG_WEIGHT = 30.0
 #: Least-squares weight on the excitations of muscles without EMG (w_L = 1; in % here).
 ACTIVATION_WEIGHT = 1.0
 
@@ -75,11 +76,11 @@ class MuscleTrackingOptions:
         False: every muscle gets the least-squares excitation term (the paper's comparison).
     (the marker weights, 1/mm^2, are the data's: 30, foot markers 50, Moissenet et al. 2019)
     emg_weight : float, 1/%^2
-        1 (w_e).
+        30 (the paper's w_e = 1 in unstated units; chosen on the calibration trial normal01).
     activation_weight : float, 1/%^2
         1 (w_L), on the excitations of the muscles without EMG.
     grf_weight : float, 1/N^2
-        0.05 (w_R).
+        20 (the paper's w_R = 0.05 in unstated units; chosen on normal01).
     residual_weight : float, 1/N^2
         On the pelvis generalized forces (N, N*m).
     reserve_force : float, N*m
@@ -92,7 +93,8 @@ class MuscleTrackingOptions:
         On the node-to-node rates of the accelerations and excitations, which trapezoidal
         collocation leaves free to oscillate.
     strength_bounds : (float, float)
-        Bounds of the strength (maximum isometric force) scale factors.
+        Bounds of the strength (maximum isometric force) scale factors: (0.2, 5), chosen on normal01
+        (with (0.5, 2) the EMG of the triceps surae and the vasti cannot be followed: CC 76 % vs 80 %).
     strength_weight : float
         On ``sum (s - 1)^2`` (not divided by the duration).
     periodic : bool
@@ -117,18 +119,18 @@ class MuscleTrackingOptions:
     track_emg: bool = True
     emg_weight: float = EMG_WEIGHT
     activation_weight: float = ACTIVATION_WEIGHT
-    grf_weight: float = 5.0
+    grf_weight: float = 20.0
     residual_weight: float = 0.01
     reserve_force: float = 0.0
     reserve_weight: float = 1.0
     acceleration_weight: float = 1e-5
     jerk_weight: float = 1e-6
     excitation_rate_weight: float = 1e-6
-    strength_bounds: tuple[float, float] = (0.5, 2.0)
-    strength_weight: float = 100.0
+    strength_bounds: tuple[float, float] = (0.2, 5.0)
+    strength_weight: float = 10.0
     periodic: bool = True
     impact: bool = True
-    contact_margins: tuple[float, float] | str = (0.0, 0.0)
+    contact_margins: tuple[float, float] | str = "still"
     still_speed: float = 0.1
     tolerance: float = 1e-6
     constraint_tolerance: float = 1e-6
@@ -146,7 +148,8 @@ class MuscleTrackingSolution:
     (1, 1, N along the tendon); tendon_forces : normalized (elastic) or None; pelvis_forces :
     (n_nodes, n_base) N, N*m; reserves : (n_nodes, n_joint) N*m or None; grf_force, grf_point,
     grf_torque : (n_nodes, 3); markers : (n_nodes, n_markers, 3) m; strengths : (n_muscles,)
-    scale factors; success only for IPOPT's "Solve_Succeeded"; violations : per constraint
+    scale factors; contact_nodes : the nodes where the contact point is held (contact mode);
+    success only for IPOPT's "Solve_Succeeded"; violations : per constraint
     group, (n_nodes or n_intervals,) max |violation| in the group's unit, with ``phase`` saying
     which nodes are stance.
     """
@@ -183,6 +186,7 @@ class MuscleTrackingSolution:
     contact_ground: np.ndarray | None = None
     impulse: np.ndarray | None = None
     emg_muscles: tuple[str, ...] = ()
+    contact_nodes: np.ndarray | None = None
 
     def violation_report(self, limit: float = 1e-4, worst: int = 5) -> str:
         """The largest constraint violations by group, phase and node (one line each)."""
@@ -353,7 +357,7 @@ def solve_muscle_tracking(model: MusculoskeletalModel, data, guess, options: Mus
     extra = {}
     if contact:
         extra = {"contact_location": np.append(np.asarray(val(grf["location"])).ravel(), 0.0),
-                 "contact_ground": np.asarray(val(grf["ground"])).ravel()}
+                 "contact_ground": np.asarray(val(grf["ground"])).ravel(), "contact_nodes": np.flatnonzero(grf["on"])}
         if impulse is not None:
             extra["impulse"] = np.asarray(val(impulse)).ravel()
     return MuscleTrackingSolution(

@@ -69,6 +69,7 @@ class TrackRun:
     emg_normalization: str
     files: Mapping[str, Path] = field(default_factory=dict)
     timing: Mapping[str, float] = field(default_factory=dict)
+    geometry_errors: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
 
     @property
     def solution(self):
@@ -227,8 +228,8 @@ class _GuessView:
 
 def run_track(trial, *, out, model=None, static=None, mode: str = "contact", tendon: str = "rigid",
               track_emg: bool = True, n_intervals: int = 50, side: str = "Right", cycle: int = 0,
-              contact_margins=(0.0, 0.0), emg_normalization: str = "auto", mvc: Sequence[str] = (),
-              strength_bounds=(0.5, 2.0), periodic: bool = True, max_iterations: int = 1000,
+              contact_margins="still", emg_normalization: str = "auto", mvc: Sequence[str] = (),
+              strength_bounds=(0.2, 5.0), periodic: bool = True, max_iterations: int = 1000,
               overwrite: bool = False, progress: bool | None = None, report: bool = True,
               options: Mapping[str, Any] | None = None) -> TrackRun:
     """Track one gait cycle of a C3D trial with the muscle-driven problem and write the results.
@@ -351,8 +352,10 @@ def run_track(trial, *, out, model=None, static=None, mode: str = "contact", ten
             "initial_guess": track_metrics(data, guess, emg_muscles, definition.rotational,
                                            markers=tracked.torque.markers),
         }
+        fit = {mp.name: {"length_rmse_m": float(mp.length_rmse), "moment_arm_rmse_m": float(mp.moment_arm_rmse)}
+               for mp in geometry.muscles}
         run = TrackRun(out, str(trial_path), str(scaled or model_path), (gc.start, gc.foot_off, gc.stop), data,
-                       tracked, metrics, used_norm, timing=timing)
+                       tracked, metrics, used_norm, timing=timing, geometry_errors=fit)
         files = write_track_outputs(run, definition, params, options=opts, report=report)
         timing["total"] = _time.perf_counter() - t0
         run = replace(run, files=files, timing=timing)
@@ -366,35 +369,9 @@ def run_track(trial, *, out, model=None, static=None, mode: str = "contact", ten
 # ------------------------------------------------------------------------------ output folder
 
 def _claim(out, overwrite: bool):
-    try:
-        from .folders import claim_folder
-    except ImportError:  # pipeline.folders (issue 13) not merged yet: an empty or new folder only
-        return _SimpleClaim.take(out, overwrite)
+    from .folders import claim_folder
+
     return claim_folder(out, "track", overwrite=overwrite)
-
-
-@dataclass
-class _SimpleClaim:
-    folder: Path
-    created: bool
-
-    @classmethod
-    def take(cls, out, overwrite: bool) -> "_SimpleClaim":
-        folder = Path(out)
-        if folder.exists() and not folder.is_dir():
-            raise InputFileError(folder, "exists and is a file; the output must be a folder")
-        if folder.is_dir() and any(folder.iterdir()) and not overwrite:
-            raise InputFileError(folder, "is not empty; pass --overwrite or choose an empty folder")
-        created = not folder.exists()
-        folder.mkdir(parents=True, exist_ok=True)
-        return cls(folder, created)
-
-    def commit(self, **info) -> None:
-        return None
-
-    def abandon(self) -> None:
-        if self.created and self.folder.is_dir() and not any(self.folder.iterdir()):
-            self.folder.rmdir()
 
 
 def _commit(claim, run: TrackRun) -> None:
@@ -431,6 +408,8 @@ def write_track_outputs(run: TrackRun, definition, params, *, options, report: b
 
     sto("kinematics.sto", _series(t, sol.q, coords, units, "Coordinates"), in_degrees=True)
     sto("speeds.sto", _series(t, sol.qd, coords, [u + "/s" for u in units], "Speeds"), in_degrees=True)
+    sto("accelerations.sto", _series(t, sol.qdd, coords, [u + "/s^2" for u in units], "Accelerations"),
+        in_degrees=True)
     grf = np.column_stack([sol.grf_force, sol.grf_point, sol.grf_torque])
     body = data.grf_body
     glabels = [f"{body}_force_v{a}" for a in "xyz"] + [f"{body}_force_p{a}" for a in "xyz"] + \
@@ -478,6 +457,9 @@ def write_track_outputs(run: TrackRun, definition, params, *, options, report: b
         "strengths_at_bounds": [m for m, s in zip(mus, sol.strengths) if min(abs(s - b) for b in options.strength_bounds) < 1e-3],
         "contact_location_m": None if sol.contact_location is None else sol.contact_location.tolist(),
         "contact_ground_m": None if sol.contact_ground is None else sol.contact_ground.tolist(),
+        "contact_window_nodes": None if sol.contact_nodes is None else [int(k) for k in sol.contact_nodes],
+        "geometry_length_rmse_m": {k: v["length_rmse_m"] for k, v in run.geometry_errors.items()},
+        "geometry_moment_arm_rmse_m": {k: v["moment_arm_rmse_m"] for k, v in run.geometry_errors.items()},
         "max_violations": {k: float(np.max(v)) for k, v in sol.violations.items()},
         "violation_report": sol.violation_report(), "metrics": run.metrics, "options": asdict(options),
         "timing_s": dict(run.timing),
