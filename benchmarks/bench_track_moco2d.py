@@ -144,11 +144,8 @@ def moco_track(out_dir: Path, n_intervals: int):
         ct.setProjection("plane")
         ct.setProjectionVector(osim.Vec3(0, 0, 1))
         problem.addGoal(ct)
-        paths = {"pelvis_tilt": "groundPelvis", "pelvis_tx": "groundPelvis", "pelvis_ty": "groundPelvis",
-                 "hip_flexion_l": "hip_l", "hip_flexion_r": "hip_r", "knee_angle_l": "knee_l",
-                 "knee_angle_r": "knee_r", "ankle_angle_l": "ankle_l", "ankle_angle_r": "ankle_r", "lumbar": "lumbar"}
         for c, (lo, hi) in bounds().items():
-            problem.setStateInfo(f"/jointset/{paths[c]}/{c}/value", [float(lo), float(hi)])
+            problem.setStateInfo(f"/jointset/{JOINTS[c]}/{c}/value", [float(lo), float(hi)])
         solver = osim.MocoCasADiSolver.safeDownCast(study.updSolver())
         solver.set_num_mesh_intervals(n_intervals)
         solver.set_verbosity(0)
@@ -193,6 +190,16 @@ def moco_errors(solution, data, ref_grf, out_dir: Path):
 
 def _joint(model, coordinate):
     return model.getCoordinateSet().get(coordinate).getJoint().getName()
+
+
+#: The joint of each coordinate of 2D_gait.osim (Moco's state paths /jointset/<joint>/<coordinate>).
+JOINTS = {"pelvis_tilt": "groundPelvis", "pelvis_tx": "groundPelvis", "pelvis_ty": "groundPelvis",
+          "hip_flexion_l": "hip_l", "hip_flexion_r": "hip_r", "knee_angle_l": "knee_l", "knee_angle_r": "knee_r",
+          "ankle_angle_l": "ankle_l", "ankle_angle_r": "ankle_r", "lumbar": "lumbar"}
+
+
+def _joint_name(coordinate):
+    return JOINTS[coordinate]
 
 
 def errors(q, grf, data, ref_grf, rotational):

@@ -98,6 +98,8 @@ def main() -> int:
                   f"{row['angle']:9.2f} {row['pelvis']:9.2f} {row['grf']:6.1f} {row['grf_r2']:6.3f} "
                   f"{(cc if cc is not None else float('nan')):5.1f} {(row['exc_r2'] or float('nan')):6.2f} "
                   f"{at_bounds:9d}", flush=True)
+            if args.json:  # after every row: a long run interrupted keeps what it measured
+                Path(args.json).write_text(json.dumps(rows, indent=1))
 
     print("\nmeans over the trials (paper: angles 1.9 deg, pelvis 5.4 mm, GRF 17.3 N, CC 76.8 %, 3.88 h):")
     for variant in args.variants:

@@ -22,7 +22,6 @@
 from __future__ import annotations
 
 import time as _time
-import warnings
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Mapping

@@ -269,7 +269,6 @@ def run_track(trial, *, out, model=None, static=None, mode: str = "contact", ten
 
     from ..backends import call_with_casadi
     from ..io.c3d import read_c3d
-    from ..model.external_loads import plates_from_trial  # noqa: F401 - the plates come with the trial
     from ..model.geometry_fit import fit_polynomial_geometry
     from ..model.id import inverse_dynamics
     from ..model.ik import differentiate_coordinates, inverse_kinematics

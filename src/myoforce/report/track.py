@@ -145,7 +145,8 @@ def _muscle_figure(c: TrackReportContent, what: str):
             ax.set_ylabel("N", fontsize=7)
         ax.set_title(m + ("" if m in c.emg or what != "excitations" else " (no EMG)"), fontsize=8)
         ax.tick_params(labelsize=6)
-    axes[0].legend(fontsize=6)
+    if what == "excitations":  # the force panels carry no labelled lines
+        axes[0].legend(fontsize=6)
     return fig
 
 
