@@ -54,7 +54,9 @@ def run(args) -> int:
           f"duration {sol.duration:.3f} s, speed {sol.speed:.3f} m/s")
     print("joint angles vs the reference: " + ", ".join(
         f"{k} r {v['r']:.2f} RMSE {v['rmse_deg']:.1f} deg" for k, v in c["per_coordinate"].items())
-          + f"; mean r {c['mean_r']:.2f}, RMSE {c['mean_rmse_deg']:.1f} deg")
+          + f"; mean r {c['mean_r']:.2f}, RMSE {c['mean_rmse_deg']:.1f} deg"
+          + ("" if "aligned" not in c else f" (best circular shift {100 * c['aligned']['shift_fraction']:.0f} % of "
+             f"the cycle: mean r {c['aligned']['mean_r']:.2f}, RMSE {c['aligned']['mean_rmse_deg']:.1f} deg)"))
     print(f"wrote {res.out}")
     if not sol.success:
         print(f"myoforce predict-gait: IPOPT did not converge ({sol.status})", file=sys.stderr)

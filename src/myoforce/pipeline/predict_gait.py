@@ -31,7 +31,8 @@ import numpy as np
 from ..data import TimeSeries
 from ..errors import InputFileError, ModelError
 
-__all__ = ["PredictRun", "run_predict_gait", "FOOT_SPHERES", "foot_spheres", "compare_with_reference"]
+__all__ = ["PredictRun", "run_predict_gait", "FOOT_SPHERES", "foot_spheres", "compare_with_reference",
+           "guess_bounds", "BOUND_MARGIN"]
 
 #: Moco's example2DWalking model (2D_gait.osim, OpenSim 4.6; Dembia et al. 2020): heel and forefoot
 #: SmoothSphereHalfSpaceForce in calcn_r's frame: (location m, radius m); stiffness 3067776 N/m^2,
@@ -50,6 +51,27 @@ def foot_spheres(definition, body: str):
     return tuple(ContactSphereDefinition(f"contact_{k}_{body}", names.index(body), np.array(loc), r,
                                          np.array([0.0, -1.0, 0.0]), np.zeros(3), 3067776.0, 2.0, 0.8, 0.8, 0.5,
                                          0.2) for k, (loc, r) in FOOT_SPHERES.items())
+
+
+#: Default coordinate bounds of a prediction: the guess's range widened by these (rad; m). Moco's
+#: 2-D predictive example bounds its states likewise; without bounds an effort-minimizing one-leg
+#: model whose pelvis forces are cheap tilts its pelvis by 60 deg (10 intervals, built-in model).
+BOUND_MARGIN = {"rotational": np.deg2rad(15.0), "translational": 0.1}
+
+
+def guess_bounds(definition, guess: TimeSeries) -> dict:
+    """Coordinate -> (low, high): the guess's range widened by :data:`BOUND_MARGIN`; the forward
+    translation is left to the model's range (it must grow with the speed)."""
+    from ..optimal_control.gait_nlp import forward_coordinate
+
+    fwd = forward_coordinate(definition)
+    out = {}
+    for k, c in enumerate(definition.coordinates):
+        if k == fwd:
+            continue
+        m = BOUND_MARGIN["rotational" if definition.rotational[k] else "translational"]
+        out[c] = (float(guess.values[:, k].min() - m), float(guess.values[:, k].max() + m))
+    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -89,7 +111,8 @@ def compare_with_reference(solution, reference: TimeSeries, rotational, half_cyc
     """Pearson r and RMSE (deg) per rotational coordinate, both normalized to the (half) cycle.
 
     The reference is resampled to the prediction's nodes over its own duration (0-100 % of its
-    span); the forward translation is left out (it grows with time).
+    span); the forward translation is left out (it grows with time). For a full cycle also
+    ``aligned``: the joints' mean r and RMSE at the circular shift of the prediction that fits best.
     """
     from ..validation.metrics import pearson_r, rmse
 
@@ -102,9 +125,23 @@ def compare_with_reference(solution, reference: TimeSeries, rotational, half_cyc
         ref = np.interp(s, tr, reference.values[:, k])
         out[c] = {"r": float(pearson_r(solution.q[:, k], ref)), "rmse_deg": float(np.degrees(rmse(solution.q[:, k], ref)))}
     joints = [c for c in out if not c.startswith("pelvis")]
-    return {"per_coordinate": out, "mean_r": float(np.mean([out[c]["r"] for c in joints])),
-            "mean_rmse_deg": float(np.mean([out[c]["rmse_deg"] for c in joints])),
-            "half_cycle": bool(half_cycle)}
+    result = {"per_coordinate": out, "mean_r": float(np.mean([out[c]["r"] for c in joints])),
+              "mean_rmse_deg": float(np.mean([out[c]["rmse_deg"] for c in joints])),
+              "half_cycle": bool(half_cycle)}
+    if not half_cycle:
+        # a full periodic cycle has no anchored start: also the circular shift (whole nodes, the
+        # duplicate last node dropped) that maximizes the joints' mean r, and the figures there
+        idx = [k for k, c in enumerate(solution.coordinates) if c in joints]
+        q = solution.q[:-1]
+        refs = np.column_stack([np.interp(s, tr, reference.values[:, k]) for k in idx])[:-1]
+        best = max(range(q.shape[0]), key=lambda sh: np.mean([pearson_r(np.roll(q[:, k], -sh), refs[:, j])
+                                                              for j, k in enumerate(idx)]))
+        shifted = np.roll(q, -best, axis=0)
+        result["aligned"] = {"shift_fraction": float(best / q.shape[0]),
+                             "mean_r": float(np.mean([pearson_r(shifted[:, k], refs[:, j]) for j, k in enumerate(idx)])),
+                             "mean_rmse_deg": float(np.mean([np.degrees(rmse(shifted[:, k], refs[:, j]))
+                                                             for j, k in enumerate(idx)]))}
+    return result
 
 
 def run_predict_gait(*, out, model=None, speed: float = 1.2, n_intervals: int = 50, guess=None, reference=None,
@@ -126,6 +163,7 @@ def run_predict_gait(*, out, model=None, speed: float = 1.2, n_intervals: int = 
     duration_bounds : (s, s), optional
         Default: the guess's duration +- 25 %.
     bounds : coordinate -> (low, high) rad or m, optional
+        Default: :func:`guess_bounds` (the guess's range widened by 15 deg, 0.1 m).
     options : further PredictionOptions fields
 
     Returns
@@ -189,6 +227,8 @@ def run_predict_gait(*, out, model=None, speed: float = 1.2, n_intervals: int = 
         mm = MusculoskeletalModel(defn, geometry, muscle_set(read_muscle_parameters(osim)),
                                   coordinate_actuators(osim), tuple(spheres))
         duration = float(g.time[-1] - g.time[0])
+        if bounds is None:
+            bounds = guess_bounds(defn, g)
         opts = PredictionOptions(speed=float(speed), n_intervals=int(n_intervals), half_cycle=half,
                                  base_forces=not two_legs,
                                  duration_bounds=tuple(duration_bounds) if duration_bounds else
