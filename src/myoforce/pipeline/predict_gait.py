@@ -22,6 +22,7 @@
 from __future__ import annotations
 
 import time as _time
+import warnings
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Mapping
@@ -93,8 +94,11 @@ def _read_coordinates(path, definition) -> TimeSeries:
     path = Path(path)
     if not path.is_file():
         raise InputFileError(path, "not found (a .sto/.mot of coordinates)")
-    rot = [c for c, r in zip(definition.coordinates, definition.rotational) if r]
-    ts = read_sto(path, rotational=rot)
+    rot = {c for c, r in zip(definition.coordinates, definition.rotational) if r}
+    with warnings.catch_warnings():  # the labels only (a Moco file names its columns by path)
+        warnings.simplefilter("ignore")
+        raw = read_sto(path, in_degrees=False)
+    ts = read_sto(path, rotational=[lab for lab in raw.labels if coordinate_label_to_name(lab) in rot])
     labels = [coordinate_label_to_name(lab) for lab in ts.labels]
     keep = [i for i, lab in enumerate(labels) if lab in definition.coordinates]
     missing = [c for c in definition.coordinates if c not in labels]
