@@ -52,26 +52,7 @@ def moco_predict(out_dir: Path, guess_file: Path, n_intervals: int):
         problem = study.updProblem()
         mp = osim.ModelProcessor(str(d / "2D_gait.osim"))
         problem.setModelProcessor(mp)
-        symmetry = osim.MocoPeriodicityGoal("symmetryGoal")
-        problem.addGoal(symmetry)
-        model = mp.process()
-        model.initSystem()
-        names = model.getStateVariableNames()
-        for i in range(model.getNumStateVariables()):
-            s = str(names.getitem(i))
-            if s.startswith("/jointset"):
-                if "_r" in s:
-                    symmetry.addStatePair(osim.MocoPeriodicityGoalPair(s, s.replace("_r", "_l")))
-                if "_l" in s:
-                    symmetry.addStatePair(osim.MocoPeriodicityGoalPair(s, s.replace("_l", "_r")))
-                if not ("_r" in s or "_l" in s or "pelvis_tx/value" in s):
-                    symmetry.addStatePair(osim.MocoPeriodicityGoalPair(s))
-            if s.endswith("/activation"):
-                if "_r" in s:
-                    symmetry.addStatePair(osim.MocoPeriodicityGoalPair(s, s.replace("_r", "_l")))
-                if "_l" in s:
-                    symmetry.addStatePair(osim.MocoPeriodicityGoalPair(s, s.replace("_l", "_r")))
-        symmetry.addControlPair(osim.MocoPeriodicityGoalPair("/lumbarAct"))
+        tm.add_symmetry(osim, problem, mp)
         speed = osim.MocoAverageSpeedGoal("speed")
         speed.set_desired_average_speed(SPEED)
         problem.addGoal(speed)

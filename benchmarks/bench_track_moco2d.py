@@ -86,6 +86,32 @@ def prepare(n_intervals: int):
     return mm, CoordinateTrackingData(nodes, defn.coordinates, q, qd, ("calcn_r", "calcn_l"), g), g
 
 
+def add_symmetry(osim, problem, model_processor):
+    """example2DWalking's MocoPeriodicityGoal: right/left states swapped at the end, the rest equal
+    (pelvis_tx free), activations swapped, the lumbar actuator's control equal."""
+    symmetry = osim.MocoPeriodicityGoal("symmetryGoal")
+    problem.addGoal(symmetry)
+    model = model_processor.process()
+    model.initSystem()
+    names = model.getStateVariableNames()
+    for i in range(model.getNumStateVariables()):
+        s = str(names.getitem(i))
+        if s.startswith("/jointset"):
+            if "_r" in s:
+                symmetry.addStatePair(osim.MocoPeriodicityGoalPair(s, s.replace("_r", "_l")))
+            if "_l" in s:
+                symmetry.addStatePair(osim.MocoPeriodicityGoalPair(s, s.replace("_l", "_r")))
+            if not ("_r" in s or "_l" in s or "pelvis_tx/value" in s):
+                symmetry.addStatePair(osim.MocoPeriodicityGoalPair(s))
+        if s.endswith("/activation"):
+            if "_r" in s:
+                symmetry.addStatePair(osim.MocoPeriodicityGoalPair(s, s.replace("_r", "_l")))
+            if "_l" in s:
+                symmetry.addStatePair(osim.MocoPeriodicityGoalPair(s, s.replace("_l", "_r")))
+    symmetry.addControlPair(osim.MocoPeriodicityGoalPair("/lumbarAct"))
+    return symmetry
+
+
 def moco_track(out_dir: Path, n_intervals: int):
     """MocoTrack as example2DWalking.py's gaitTracking (OpenSim 4.6): (solution, wall s)."""
     from myoforce.backends import import_opensim
@@ -110,26 +136,7 @@ def moco_track(out_dir: Path, n_intervals: int):
         track.set_final_time(T_END)
         study = track.initialize()
         problem = study.updProblem()
-        symmetry = osim.MocoPeriodicityGoal("symmetryGoal")
-        problem.addGoal(symmetry)
-        model = mp.process()
-        model.initSystem()
-        names = model.getStateVariableNames()
-        for i in range(model.getNumStateVariables()):
-            s = str(names.getitem(i))
-            if s.startswith("/jointset"):
-                if "_r" in s:
-                    symmetry.addStatePair(osim.MocoPeriodicityGoalPair(s, s.replace("_r", "_l")))
-                if "_l" in s:
-                    symmetry.addStatePair(osim.MocoPeriodicityGoalPair(s, s.replace("_l", "_r")))
-                if not ("_r" in s or "_l" in s or "pelvis_tx/value" in s):
-                    symmetry.addStatePair(osim.MocoPeriodicityGoalPair(s))
-            if s.endswith("/activation"):
-                if "_r" in s:
-                    symmetry.addStatePair(osim.MocoPeriodicityGoalPair(s, s.replace("_r", "_l")))
-                if "_l" in s:
-                    symmetry.addStatePair(osim.MocoPeriodicityGoalPair(s, s.replace("_l", "_r")))
-        symmetry.addControlPair(osim.MocoPeriodicityGoalPair("/lumbarAct"))
+        add_symmetry(osim, problem, mp)
         effort = osim.MocoControlGoal.safeDownCast(problem.updGoal("control_effort"))
         effort.setWeight(10)
         cr, cl = osim.StdVectorString(), osim.StdVectorString()
