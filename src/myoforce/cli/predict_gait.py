@@ -1,4 +1,4 @@
-"""``myoforce predict-gait``: a 2-D predictive gait cycle (no kinematics tracked) at a prescribed speed.
+"""myoforce predict-gait: a 2-D predictive gait cycle (no kinematics tracked) at a prescribed speed.
 
     myoforce predict-gait [--model M.osim] --speed V --out DIR [--guess COORDS.sto] [--reference COORDS.sto]
                           [--intervals 50] [--half-cycle|--full-cycle] [--duration LO HI]
@@ -30,13 +30,15 @@ def add_parser(subparsers) -> None:
     cyc = p.add_mutually_exclusive_group()
     cyc.add_argument("--half-cycle", dest="half_cycle", action="store_true", default=None,
                      help="half a cycle ending in the left/right mirror of its start (default for two legs)")
-    cyc.add_argument("--full-cycle", dest="half_cycle", action="store_false")
+    cyc.add_argument("--full-cycle", dest="half_cycle", action="store_false",
+                     help="a full cycle ending where it starts (default for a one-legged model)")
     p.add_argument("--duration", nargs=2, type=float, default=None, metavar=("LO", "HI"),
                    help="bounds of the (half) cycle duration, s (default: the guess's +- 25 %%)")
-    p.add_argument("--max-iterations", type=int, default=1000)
+    p.add_argument("--max-iterations", type=int, default=1000, help="IPOPT iteration limit (default 1000)")
     p.add_argument("--overwrite", action="store_true", help="replace an earlier run's outputs in DIR")
-    p.add_argument("--progress", dest="progress", action="store_true", default=None)
-    p.add_argument("--no-progress", dest="progress", action="store_false")
+    p.add_argument("--progress", dest="progress", action="store_true", default=None,
+                   help="IPOPT iterations as a progress bar (default: when stderr is a terminal)")
+    p.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
     p.set_defaults(func=run)
 
 

@@ -1,4 +1,4 @@
-"""``myoforce track``: muscle-driven tracking of markers, EMG and GRF over one gait cycle of a C3D trial.
+"""myoforce track: muscle-driven tracking of markers, EMG and GRF over one gait cycle of a C3D trial.
 
     myoforce track --trial T.c3d [--model M.osim] [--static S.c3d] --out DIR
                    [--mode contact|measured_grf] [--contact-window whole|still] [--tendon rigid|elastic]
@@ -32,22 +32,25 @@ def add_parser(subparsers) -> None:
                    help="contact mode: the contact only where the foot point is still in the IK (< 0.1 m/s; default, "
                         "chosen on the calibration trial normal01) or over the whole stance (the paper's literal "
                         "phase; the equinus foot rolls on the forefoot there)")
-    p.add_argument("--tendon", default="rigid", choices=("rigid", "elastic"))
+    p.add_argument("--tendon", default="rigid", choices=("rigid", "elastic"),
+                   help="rigid tendon (default; the paper's model has none) or De Groote's elastic tendon states")
     p.add_argument("--no-emg", action="store_true", help="no EMG tracking (every muscle least-squares)")
     p.add_argument("--intervals", type=int, default=50, help="mesh intervals over the cycle (default 50)")
-    p.add_argument("--side", default="Right", choices=("Right", "Left"))
+    p.add_argument("--side", default="Right", choices=("Right", "Left"),
+                   help="the gait cycle of this side, foot strike to foot strike (default Right)")
     p.add_argument("--cycle", type=int, default=0, help="which gait cycle of that side (default 0, the first)")
     p.add_argument("--emg-normalize", default="auto", metavar="auto|c3d|peak|mvc:FILE",
                    help="EMG normalization (default auto: the C3D's stored normalized envelopes when present, "
                         "else the trial peak)")
     p.add_argument("--strength-bounds", nargs=2, type=float, default=(0.2, 5.0), metavar=("LO", "HI"),
                    help="bounds of the identified strength (max isometric force) scale factors (default 0.2 5)")
-    p.add_argument("--no-periodicity", action="store_true")
-    p.add_argument("--max-iterations", type=int, default=1000)
+    p.add_argument("--no-periodicity", action="store_true",
+                   help="no periodicity (and no impact map) between the cycle's first and last nodes")
+    p.add_argument("--max-iterations", type=int, default=1000, help="IPOPT iteration limit (default 1000)")
     p.add_argument("--overwrite", action="store_true", help="replace an earlier run's outputs in DIR")
     p.add_argument("--progress", dest="progress", action="store_true", default=None,
                    help="IPOPT iterations as a progress bar (default: when stderr is a terminal)")
-    p.add_argument("--no-progress", dest="progress", action="store_false")
+    p.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
     p.set_defaults(func=run)
 
 
