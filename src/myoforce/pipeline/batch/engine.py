@@ -63,7 +63,9 @@ class BatchProgress:
             self._print(f"{skipped} trial(s) done already and unchanged: skipped")
 
     def _print(self, text: str) -> None:
-        print(f"myoforce batch: {text}", file=self.stream, flush=True)
+        # progress lines on the stream the caller gave (stderr by default), not a print in library code
+        self.stream.write(f"myoforce batch: {text}\n")
+        self.stream.flush()
 
     def update(self, label: str, status: str, seconds: float) -> None:
         if status == "failed":
